@@ -115,6 +115,9 @@ U = 2.0 ** -24
 #: Accepted ``error_bound`` values (see ``settings.ISOLATE_ERROR_BOUND``).
 _ERROR_BOUNDS = ("relative", "sample", "segment")
 
+#: Accepted ``precision`` values (see ``settings.ISOLATE_SAMPLE_PRECISION``).
+_PRECISIONS = ("float64", "float32")
+
 #: Per-lane status of a search.
 EMPTY, ROOT, POSSIBLE, BRACKET, _PENDING = 0, 1, 2, 3, 4
 
@@ -214,9 +217,10 @@ def _abs_surface(surface):
 
 
 def _eval_roundings(surface):
-    """``K = 3 N + m + 2``: roundings on any term's path in :meth:`Surface.evaluate` (powers,
-    gap powers, the Horner chains' fused multiply-adds, the float32 coefficient)."""
-    return 3 * surface.degree + surface.multiplications + 2
+    """``K``: the most roundings on any term's path in :meth:`Surface.evaluate` or
+    :meth:`Surface.gradient` (powers, the Horner chains' fused multiply-adds, the coefficient's
+    conversion), counted from the evaluation plan (``Surface.roundings``)."""
+    return surface.roundings
 
 
 def _coordinate_bounds(o, d, t0, t1, u=U):
@@ -292,8 +296,9 @@ def sample_relative(surface, o, d, t0, span, x, wide=False):
         Segment-local node in [0, 1] (a Python float, used in float64).
     wide : bool
         Evaluate f and the bound in float64 at the float64 point (no rounding to float32; then
-        ``u = 2^-53`` in ``gamma_K`` and ``u' = 2^-38`` covers the float64 point's error relative
-        to ``Y``) and return Float64 values.
+        ``u = 2^-53`` in ``gamma_K``, the floor of ``Y`` below is ``2^-4 max_c L_c`` and
+        ``u' = 2^-46 >= 4 u64 2^4 + u64`` covers the float64 point's error relative to ``Y``)
+        and return Float64 values.
 
     Returns
     -------
@@ -341,7 +346,10 @@ def sample_relative_segment(surface, o, d, t0, span, nodes, wide=False):
     Float = type(t0)
     Wide = dr.float64_array_t(Float)
     n, k = surface.degree, _eval_roundings(surface)
-    u, u_point = (2.0 ** -53, 2.0 ** -38) if wide else (U, U * (1.0 + 2.0 ** -13))
+    # The floor on Y turns the float64 point's absolute error (4 u64 L) into a relative one; float64
+    # values afford a higher floor (a tighter u') since f_abs(Y) rarely grows by it.
+    floor_ratio = 2.0 ** -4 if wide else 2.0 ** -12
+    u, u_point = (2.0 ** -53, 2.0 ** -46) if wide else (U, U * (1.0 + 2.0 ** -13))
     t0w, spanw = Wide(t0), Wide(span)
     values, largest = [], None
     for x in nodes:
@@ -353,7 +361,7 @@ def sample_relative_segment(surface, o, d, t0, span, nodes, wide=False):
         largest = mags if largest is None else [dr.maximum(a, b) for a, b in zip(largest, mags)]
     t1 = t0 + span
     scale = [dr.abs(o[c]) + t1 * dr.abs(d[c]) for c in range(3)]
-    floor = (2.0 ** -12 * (1.0 - 4.0 * U)) * dr.maximum(dr.maximum(scale[0], scale[1]), scale[2])
+    floor = (floor_ratio * (1.0 - 4.0 * U)) * dr.maximum(dr.maximum(scale[0], scale[1]), scale[2])
     coords = [dr.maximum(m, floor) * (1.0 + 4.0 * u) for m in largest]
     f_abs = _abs_surface(surface).evaluate(*coords)
     factor = (_gamma(k, u) + _gamma(n, u_point)) * (1.0 + 2.0 * _gamma(k, u)) * _MARGIN
@@ -722,7 +730,7 @@ def first_root(coeffs, value_error, rounding=0.0, active=True, max_depth=None, t
 
 
 def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", method=None,
-              max_level=None, max_depth=None, double=None, error_bound=None, stats=False):
+              max_level=None, max_depth=None, double=None, error_bound=None, precision=None, stats=False):
     """Smallest certified root of ``f(o + t d)`` in ``[t_near, t_far]``.
 
     Parameters
@@ -746,7 +754,13 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     error_bound : str or None
         ``relative`` (:func:`sample_relative`), ``sample`` (:func:`sample`) or ``segment``
         (:func:`segment_error`); default ``settings.ISOLATE_ERROR_BOUND``. ``ValueError`` for
-        anything else. Escalated segments use :func:`sample` in float64 whatever the mode.
+        anything else; only used with ``precision="float32"``. Escalated segments use
+        :func:`sample_relative` in float64 (``sample`` with ``error_bound="sample"``).
+    precision : str or None
+        Precision of the samples of f (``settings.ISOLATE_SAMPLE_PRECISION``): ``float64`` (every
+        segment sampled and fitted in float64, see :func:`sample_wide`) or ``float32``
+        (float32 samples, escalating to float64 where a certificate fails). ``ValueError`` for
+        anything else.
     stats : bool
         Also return a dict of per-lane UInt32 counters: ``fits`` (fitted segments), ``f_evals``
         (samples of f: ``N + 1`` per fit; the error bound costs one more evaluation per fit
@@ -782,6 +796,11 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     if error_bound not in _ERROR_BOUNDS:
         raise ValueError(f"isolate.first_hit(): unknown error_bound {error_bound!r}; accepted: "
                          f"{', '.join(_ERROR_BOUNDS)}")
+    precision = settings.ISOLATE_SAMPLE_PRECISION if precision is None else precision
+    if precision not in _PRECISIONS:
+        raise ValueError(f"isolate.first_hit(): unknown precision {precision!r}; accepted: "
+                         f"{', '.join(_PRECISIONS)}")
+    wide = precision == "float64"
     per_sample = error_bound != "segment"
     Search = dr.float64_array_t(Float) if double else Float
     width = dr.width(t_near)
@@ -805,7 +824,8 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
         else:
             values = [Search(g(dr.fma(x, span, t0))) for x in nodes]
             eps = segment_error(surface, o, d, t0, (t0 + span) * (1.0 + 2.0 ** -20))
-        return values, Search(eps)
+        coeffs, rounding = certified_fit(values)
+        return coeffs, Search(eps), rounding
 
     def sample_wide(t0, span):
         # Escalation: f and its bound in float64 at the same segment's nodes (t in float64), the
@@ -816,13 +836,16 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
             wide_eps = [wide_eps] * len(nodes)
         else:
             wide_values, wide_eps = zip(*[sample(surface, o_wide, d_wide, dr.fma(x, spanw, t0w)) for x in nodes])
-        values, eps = [], None
-        for v, e in zip(wide_values, wide_eps):
-            v = Search(v)
-            e = Search(e) * _MARGIN + dr.abs(v) * (_unit(v) * _MARGIN)
-            values.append(v)
-            eps = e if eps is None else dr.maximum(eps, e)
-        return values, eps
+        # Fit in float64, then round the coefficients to the search precision: that rounding
+        # (|b - fl(b)| <= u |fl(b)|) is a perturbation of the polynomial, which subdivision does not
+        # amplify, whereas rounding the values first would be amplified by rho_0.
+        eps = wide_eps[0]
+        for e in wide_eps[1:]:
+            eps = dr.maximum(eps, e)
+        coeffs, rounding = certified_fit(list(wide_values))
+        coeffs = [Search(c) for c in coeffs]
+        rounding = Search(rounding) * _MARGIN + _max_abs(coeffs) * (_unit(coeffs[0]) * _MARGIN)
+        return coeffs, Search(eps) * _MARGIN, rounding
 
     def cond(i, lo_t, hi_t, level, run, *rest):
         return run
@@ -833,9 +856,11 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
         t0 = lo_t
         # Enlarge by a few ulps so consecutive segments overlap instead of leaving a gap.
         span = (hi_t - lo_t) * (1.0 + 2.0 ** -22)
-        values, eps = dr.if_stmt(args=(t0, span), cond=precise, true_fn=sample_wide,
-                                 false_fn=sample_narrow, label="isolate_sample")
-        coeffs, rounding = certified_fit(values)
+        if wide:
+            coeffs, eps, rounding = sample_wide(t0, span)
+        else:
+            coeffs, eps, rounding = dr.if_stmt(args=(t0, span), cond=precise, true_fn=sample_wide,
+                                               false_fn=sample_narrow, label="isolate_sample")
         # Before the last refit level a failure is refit anyway: no need to dive deep.
         depth = dr.select(level < max_level, UInt32(min(settings.ADAPTIVE_SEARCH_DEPTH, max_depth)), max_depth)
         out = isolate_dfs(coeffs, eps, rounding, run, depth, counters[1] if stats else None)
@@ -884,7 +909,7 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
 
     counters = (zero_u, zero_u) if stats else ()
     a0, b0 = plan.bounds(zero_u)
-    state = (zero_u, Float(a0), Float(b0), zero_u, Bool(active) & (plan.count > 0), dr.zeros(Bool, width), zero_u,
+    state = (zero_u, Float(a0), Float(b0), zero_u, Bool(active) & (plan.count > 0), dr.full(Bool, wide, width), zero_u,
              zero_f, zero_f, zero_u, zero_u, dr.full(UInt32, EMPTY, width), [zero_s] * (n + 1), counters)
     out = dr.while_loop(state=state, cond=cond, body=body, label="isolate_segments")
     t0, span, level, k, status, node, counters = out[7:]

@@ -160,7 +160,17 @@ ADAPTIVE_GROW = 2
 #: than f's float32 evaluation (e.g. exact input polynomials).
 ISOLATE_DOUBLE = False
 
-#: Error bound of the samples of f. ``"relative"``: the point in float64 rounded to float32 (a
+#: Precision of the samples of f. ``"float64"``: on every segment the point, f and its error
+#: bound (``"relative"``'s, with u = 2^-53) are computed in float64 and fitted in float64; only
+#: the Bernstein coefficients are rounded to float32 for the search, a perturbation of the
+#: polynomial that subdivision does not amplify. ``"float32"``: float32 samples (bound from
+#: ISOLATE_ERROR_BOUND), escalating a segment to float64 where its certificate fails; on the
+#: LLVM backend it measured as fast on degree <= 5 and slower from degree 6 on
+#: (``scripts/bench_isolate.py --precision``), but it is the choice where float64 is slow
+#: (consumer GPUs).
+ISOLATE_SAMPLE_PRECISION = "float64"
+
+#: Error bound of float32 samples of f (``ISOLATE_SAMPLE_PRECISION = "float32"``). ``"relative"``: the point in float64 rounded to float32 (a
 #: relative coordinate error), (gamma_K + gamma_N) f_abs (1 extra evaluation, of f_abs, per
 #: segment; about as tight as "sample" on the presets). ``"sample"``: float32 point, a-priori
 #: gamma_K f_abs plus the computed gradient for the coordinates' rounding (about 4 extra

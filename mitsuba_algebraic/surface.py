@@ -93,6 +93,32 @@ def _count_multiplies(plan):
     return _Counter.count
 
 
+class _Path:
+    """Stand-in operand: the most roundings on any term's path to this value."""
+
+    def __init__(self, roundings):
+        self.roundings = roundings
+
+
+def _roundings(value):
+    # A Python-float coefficient is rounded once, to the working precision.
+    return value.roundings if isinstance(value, _Path) else 1
+
+
+def _rounding_depth(plan):
+    """Most roundings on any term's path through :func:`_run` (a product or fma rounds once, a
+    coefficient once): with ``K`` this, the computed value is ``sum_a c_a x^a (1 + theta_a)``,
+    ``|theta_a| <= gamma_K`` (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
+    Lemma 3.1), for inputs ``x`` taken as exact."""
+    def mul(a, b):
+        return _Path(_roundings(a) + _roundings(b) + 1)
+
+    def fma(a, b, c):
+        return _Path(max(_roundings(a) + _roundings(b), _roundings(c)) + 1)
+
+    return _roundings(_run(plan, _Path(0), _Path(0), _Path(0), mul, fma))
+
+
 def _derivative(terms, axis):
     out = {}
     for m, c in terms.items():
@@ -168,8 +194,10 @@ class Surface:
 
     Attributes
     ----------
-    terms, degree, name, equation (str or None), bbox, multiplications
-        ``multiplications`` counts the products (fma included) of one ``evaluate``.
+    terms, degree, name, equation (str or None), bbox, multiplications, roundings
+        ``multiplications`` counts the products (fma included) of one ``evaluate``;
+        ``roundings`` is the most roundings on any term's path through ``evaluate`` or
+        ``gradient`` (the ``K`` of their a-priori error bound ``gamma_K f_abs``).
 
     Notes
     -----
@@ -192,6 +220,7 @@ class Surface:
         self._grad_plans = tuple(_plan(d) if d else None
                                  for d in (_derivative(self.terms, a) for a in range(3)))
         self.multiplications = _count_multiplies(self._plan)
+        self.roundings = max(_rounding_depth(p) for p in (self._plan,) + self._grad_plans if p is not None)
 
     @classmethod
     def from_equation(cls, text, name="", bbox=None):

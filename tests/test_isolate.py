@@ -82,7 +82,7 @@ def test_escalation_resolves_rays_past_singular_points():
     origin, direction = _random_rays(surface.bbox, 2000, np.random.default_rng(21))
     origin, direction = origin.astype(np.float32).astype(np.float64), direction.astype(np.float32).astype(np.float64)
     _, hit_ref = reference.reference_intersect(surface, origin, direction)
-    _, hit = _first_hit(surface, origin, direction, "adaptive")
+    _, hit = _first_hit(surface, origin, direction, "adaptive", "float32")
     assert not np.any(hit_ref & ~hit)
     assert np.mean(hit & ~hit_ref) <= 0.002
 
@@ -188,25 +188,32 @@ def _clipped(surface, origin, direction):
     return (o, d) + tuple(segments.clip_ray(o, d, float("inf"), *surface.bbox, True))
 
 
-def _first_hit(surface, origin, direction, mode):
+def _first_hit(surface, origin, direction, mode, precision=None):
     o, d, t_near, t_far, valid = _clipped(surface, origin, direction)
-    t, hit = isolate.first_hit(surface, o, d, t_near, t_far, valid, mode)
+    t, hit = isolate.first_hit(surface, o, d, t_near, t_far, valid, mode, precision=precision)
     return t.numpy(), hit.numpy()
 
 
+@pytest.fixture(params=("float64", "float32"))
+def precision(request):
+    """Both sample precisions (``settings.ISOLATE_SAMPLE_PRECISION``)."""
+    return request.param
+
+
 @pytest.mark.parametrize("name", presets.names())
-def test_presets_never_lose_a_reference_hit(name):
+def test_presets_never_lose_a_reference_hit(name, precision):
     surface = presets.get(name)
     origin, direction = _random_rays(surface.bbox, 400, np.random.default_rng(len(name)))
     # The float32 rays are what the engine sees; give the reference the same rays.
     origin, direction = origin.astype(np.float32).astype(np.float64), direction.astype(np.float32).astype(np.float64)
     t_ref, hit_ref = reference.reference_intersect(surface, origin, direction)
-    t, hit = _first_hit(surface, origin, direction, "adaptive")
+    t, hit = _first_hit(surface, origin, direction, "adaptive", precision)
     assert not np.any(hit_ref & ~hit)
     # Extra hits are possible roots where |f| is below the certified error bound even from
     # float64 samples (grazing rays, rays past the singular points of the degree >= 8 presets);
-    # common hits agree to float32 accuracy. Measured on 4000 such rays per preset: no extra hit
-    # (2.75 % on endrass_octic before the float64 escalation); the limit leaves room for 2 rays.
+    # common hits agree to float32 accuracy. Measured on 3000 such rays per preset of degree
+    # >= 6, either precision: no extra hit (2.75 % on endrass_octic before the float64
+    # escalation); the limit leaves room for 2 rays.
     assert np.mean(hit == hit_ref) >= 0.995
     both = hit & hit_ref
     assert np.median(np.abs(t[both] - t_ref[both])) < 1e-5
@@ -258,7 +265,7 @@ def test_stats_count_the_work():
     assert np.all(stats["splits"].numpy() >= fits)
 
 
-def test_unknown_segment_mode_and_error_bound_are_rejected():
+def test_unknown_segment_mode_error_bound_and_precision_are_rejected():
     surface = presets.get("sphere")
     o, d = mi.Vector3f(0, 0, -3), mi.Vector3f(0, 0, 1)
     t_near, t_far, valid = segments.clip_ray(o, d, float("inf"), *surface.bbox, True)
@@ -266,6 +273,8 @@ def test_unknown_segment_mode_and_error_bound_are_rejected():
         isolate.first_hit(surface, o, d, t_near, t_far, valid, "bogus")
     with pytest.raises(ValueError, match="sample"):
         isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive", error_bound="bogus")
+    with pytest.raises(ValueError, match="float64, float32"):
+        isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive", precision="half")
 
 
 @pytest.mark.parametrize("name", ("barth_sextic", "endrass_octic", "sarti_dodecic"))
@@ -312,17 +321,47 @@ def test_sample_error_bounds_cover_the_float32_evaluation(name):
         assert np.all(rel.numpy() <= seg_rel.numpy())
 
 
-def test_adaptive_removes_false_possible_roots_of_single_fits():
-    surface = presets.get("barth_sextic")
+@pytest.mark.parametrize("name", ("barth_sextic", "endrass_octic", "sarti_dodecic"))
+def test_float64_sample_bound_covers_the_float64_evaluation(name):
+    # The default precision's samples: point, f and the bound in float64. Reference: f at the
+    # exact point in numpy longdouble (64-bit mantissa, 2^11 times finer than float64; the
+    # point's float64 rounding alone is bounded by u' = 2^-38 of its size), term by term.
+    if np.finfo(np.longdouble).nmant < 63:
+        pytest.skip("numpy longdouble is not extended precision on this platform")
+    surface = presets.get(name)
+    origin, direction = _random_rays(surface.bbox, 2000, np.random.default_rng(19))
+    o, d, t_near, t_far, valid = _clipped(surface, origin, direction)
+    keep = valid.numpy()
+    o = [mi.Float(c.numpy()[keep]) for c in o]
+    d = [mi.Float(c.numpy()[keep]) for c in d]
+    t0, span = mi.Float(t_near.numpy()[keep]), mi.Float((t_far - t_near).numpy()[keep])
+    nodes = tuple(float(x) for x in polyutils.chebyshev_lobatto_nodes(surface.degree))
+    values, bound = isolate.sample_relative_segment(surface, o, d, t0, span, nodes, wide=True)
+    ld = np.longdouble
+    o_l = [c.numpy().astype(ld) for c in o]
+    d_l = [c.numpy().astype(ld) for c in d]
+    for x, value in zip(nodes, values):
+        t = t0.numpy().astype(ld) + ld(x) * span.numpy().astype(ld)
+        p = [oc + t * dc for oc, dc in zip(o_l, d_l)]
+        exact = sum(ld(c) * p[0] ** i * p[1] ** j * p[2] ** k for (i, j, k), c in surface.terms.items())
+        actual = np.abs(value.numpy().astype(ld) - exact)
+        assert np.all(actual <= bound.numpy().astype(ld))
+
+
+def test_adaptive_removes_false_possible_roots_of_single_fits(precision):
+    # One fit of the whole extent of Endrass' octic leaves possible roots (rays past its singular
+    # points) that refits from local samples resolve. Measured on these 3000 rays: 89 extra hits
+    # with single, none with adaptive, in either precision.
+    surface = presets.get("endrass_octic")
     origin, direction = _random_rays(surface.bbox, 3000, np.random.default_rng(4))
     origin, direction = origin.astype(np.float32).astype(np.float64), direction.astype(np.float32).astype(np.float64)
     _, hit_ref = reference.reference_intersect(surface, origin, direction)
     false_hits = {}
     for mode in ("single", "adaptive"):
-        _, hit = _first_hit(surface, origin, direction, mode)
+        _, hit = _first_hit(surface, origin, direction, mode, precision)
         assert not np.any(hit_ref & ~hit)
         false_hits[mode] = np.sum(hit & ~hit_ref)
-    assert false_hits["adaptive"] < false_hits["single"]
+    assert false_hits["adaptive"] <= 3 < false_hits["single"]
 
 
 @pytest.mark.parametrize("error_bound", ("sample", "segment"))
@@ -332,7 +371,8 @@ def test_other_error_bound_modes_never_lose_a_hit(error_bound):
     origin, direction = origin.astype(np.float32).astype(np.float64), direction.astype(np.float32).astype(np.float64)
     t_ref, hit_ref = reference.reference_intersect(surface, origin, direction)
     o, d, t_near, t_far, valid = _clipped(surface, origin, direction)
-    t, hit = isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive", error_bound=error_bound)
+    t, hit = isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive", error_bound=error_bound,
+                               precision="float32")
     t, hit = t.numpy(), hit.numpy()
     assert not np.any(hit_ref & ~hit)
     both = hit & hit_ref
