@@ -6,7 +6,9 @@ are intersected, in ONE run, by
 
 * ``direct``: the paper's reference march of f itself, step 0.005;
 * every marching variant: each fitted basis x ``single``/``uniform`` segments, step 0.005;
-* ``isolate`` with ``adaptive`` and with ``uniform`` (and ``single``) segments;
+* ``isolate`` with ``adaptive`` and with ``uniform`` (and ``single``) segments, and ``adaptive``
+  with the other sample precision (``settings.ISOLATE_SAMPLE_PRECISION``: float32 samples with
+  float64 escalation when the default is float64);
 * optionally (``--mesh RES``) the alternative users have today: a marching-cubes mesh at
   ``RES^3`` traced by Mitsuba (``mesh_peer``), with its build time reported separately.
 
@@ -58,7 +60,8 @@ def camera_rays(bbox, width, height, fov_deg=40.0):
 
 
 def _timed(fn, reps):
-    fn()  # compile
+    dr.eval(*fn())  # compile (and run once)
+    dr.sync_thread()
     walls, cpus = [], []
     for _ in range(reps):
         start, cpu = time.perf_counter(), time.process_time()
@@ -118,17 +121,15 @@ def main():
     length_scale = dr.norm(d)
     dr.eval(t_near, t_far, valid, length_scale)
 
-    wired = "isolate" in settings.ROOT_FINDERS
     methods = [("direct", intersect.Method(basis="direct"))]
     for b in settings.BASES:
         for seg in ("single", "uniform"):
             methods.append((f"march {b}/{seg}", intersect.Method(basis=b, segments=seg)))
     for seg in ("adaptive", "uniform", "single"):
-        if wired and seg in settings.SEGMENT_MODES:
-            methods.append((f"isolate {seg}", intersect.Method(basis="bernstein", segments=seg,
-                                                               root_finder="isolate")))
-        else:
-            methods.append((f"isolate {seg}", seg))
+        methods.append((f"isolate {seg}", intersect.Method(basis="bernstein", segments=seg, root_finder="isolate")))
+    # The other sample precision (settings.ISOLATE_SAMPLE_PRECISION), by isolate.first_hit.
+    other = next(p for p in ("float64", "float32") if p != settings.ISOLATE_SAMPLE_PRECISION)
+    methods.append((f"isolate adaptive {other}", ("adaptive", other)))
 
     mesh_note = ""
     if args.mesh:
@@ -142,8 +143,11 @@ def main():
     def runner(method):
         if method == "mesh":
             return lambda: mesh_peer.trace(scene, ray)
-        if isinstance(method, str):  # before the wiring: call the isolator directly
-            return lambda: isolate.first_hit(surface, o, d, t_near, t_far, valid, method)
+        if isinstance(method, tuple):  # (segments, precision): clip and isolate, as intersect() does
+            def run():
+                near, far, inside = segments.clip_ray(o, d, float("inf"), bbox_min, bbox_max, True)
+                return isolate.first_hit(surface, o, d, near, far, inside, method[0], precision=method[1])
+            return run
         return lambda: intersect.intersect(surface, method, o, d, float("inf"), bbox_min, bbox_max)
 
     rng = np.random.default_rng(0)
@@ -164,9 +168,10 @@ def main():
                "cpu_ms": 1e3 * min(cpus)}
         if method == "mesh":
             f_evals = poly = np.zeros(width * height)
-        elif isinstance(method, str) or method.root_finder == "isolate":
-            seg = method if isinstance(method, str) else method.segments
-            _, _, stats = isolate.first_hit(surface, o, d, t_near, t_far, valid, seg, stats=True)
+        elif isinstance(method, tuple) or method.root_finder == "isolate":
+            seg, precision = method if isinstance(method, tuple) else (method.segments, None)
+            _, _, stats = isolate.first_hit(surface, o, d, t_near, t_far, valid, seg, precision=precision,
+                                            stats=True)
             f_evals = stats["f_evals"].numpy()
             poly = stats["splits"].numpy() + stats["bern_evals"].numpy()
         else:
@@ -201,9 +206,9 @@ def main():
               f"{r['f_evals_per_ray']:7.1f} {r['poly_evals_per_ray']:9.1f} "
               f"{100 * r.get('hit_agreement', float('nan')):8.3f} {r.get('median_dt', float('nan')):9.2e}")
     print("\nmarch* = the fastest marching variant (by median); cpu d/x = direct's CPU time / this one's; "
-          "f/ray = samples of f per ray entering the box (isolate's default error bound costs one more "
-          "evaluation, of f_abs, per segment, see settings.ISOLATE_ERROR_BOUND; escalated segments "
-          "are sampled in float64); poly/ray = polynomial "
+          "f/ray = samples of f per ray entering the box (isolate's error bound costs one more "
+          "evaluation, of f_abs, per segment; by default samples are float64, see "
+          "settings.ISOLATE_SAMPLE_PRECISION); poly/ray = polynomial "
           "evaluations (isolate: de Casteljau splits + refinement evaluations).")
     if args.json:
         with open(args.json, "w") as fh:

@@ -140,6 +140,27 @@ def test_horner_multiplication_count():
     assert barth.multiplications < naive / 2
 
 
+def test_rounding_depth_counts_the_longest_rounding_path():
+    # Dense Horner of degree 5: the leading coefficient's rounding plus 5 fma.
+    assert Surface.from_equation("x^5 + x^4 + x^3 + x^2 + x + 1").roundings == 6
+    # In u = x^2 (one rounding, inherited by every product with u): 1 + 3 x (1 + 1).
+    assert Surface.from_equation("x^6 + x^4 + x^2 + 1").roundings == 7
+    # A single product chain: 2 (coefficient) * x * y * z, each product rounding once.
+    assert Surface.from_equation("2*x*y*z").roundings == 4
+
+
+def test_float32_evaluation_error_is_within_gamma_k(surface, variant):
+    # The a-priori bound the isolator certifies with: |fl(f)(x) - f(x)| <= gamma_K f_abs(|x|) at
+    # float32 points x, K = surface.roundings (Higham, Lemma 3.1). Reference: numpy float64.
+    x, y, z = (np.float32(c).astype(np.float64) for c in _points(surface, n=4000, seed=3))
+    got = np.array(surface.evaluate(mi.Float(x), mi.Float(y), mi.Float(z)), dtype=np.float64)
+    k = surface.roundings
+    gamma = k * U32 / (1 - k * U32)
+    scale = _abs_scale(surface.terms, x, y, z)
+    # The float64 reference's own error (~1e-15 scale) is far below the float32 bound.
+    assert np.all(np.abs(got - _naive(surface.terms, x, y, z)) <= gamma * scale * (1 + 1e-6))
+
+
 def test_attributes_and_text():
     s = Surface.from_equation("x^2 + y^2 + z^2 - 1", name="ball", bbox=((-1, -1, -1), (1, 1, 1)))
     assert s.degree == 2 and s.name == "ball" and s.equation == "x^2 + y^2 + z^2 - 1"
