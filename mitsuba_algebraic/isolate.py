@@ -1,10 +1,11 @@
 """Certified first-root isolation in the Bernstein form, and adaptive segments (issue 5).
 
 ``root_finder="isolate"`` replaces the fixed-step march. On a segment, f is sampled at the
-``N + 1`` Chebyshev–Lobatto nodes, each sample with a rigorous bound on its float32 error; the
+``N + 1`` Chebyshev–Lobatto nodes, each sample with a rigorous bound on its error; the
 Bernstein coefficients ``b_0..b_N`` of the interpolant (segment-local ``s`` in [0, 1]) come from a
 float64-precomputed inverse of the collocation matrix; and a depth-first de Casteljau
-subdivision, left half first, finds the first root. With ``E`` the node's error bound:
+subdivision in float32 (``settings.ISOLATE_DOUBLE``: float64), left half first, finds the first
+root. With ``E`` the node's error bound:
 
 * a node whose coefficients are all certainly of one sign (all ``b_i > E`` or all ``b_i < -E``) is
   root-free (convex-hull property of the Bernstein form) and skipped;
@@ -18,22 +19,28 @@ subdivision, left half first, finds the first root. With ``E`` the node's error 
 
 Error model (what is guaranteed)
 --------------------------------
-``u = 2^-24``, ``gamma_k = k u / (1 - k u)`` (N. J. Higham, *Accuracy and Stability of Numerical
+``u = 2^-24`` (``2^-53`` for float64 steps), ``gamma_k = k u / (1 - k u)`` (N. J. Higham, *Accuracy and Stability of Numerical
 Algorithms*, 2nd ed., §3.1, §5.1).
 
-1. *Samples*: the float32 value of f at the rounded point ``o + t d`` differs from the exact f
-   at the exact point by at most ``eps_j``, bounded per sample a priori. Default
-   (:func:`sample_relative`): the point is computed in float64 and rounded to float32, a
-   *relative* coordinate error, so ``eps_j <= (gamma_K + gamma_N) f_abs(Y)`` (``f_abs`` with
-   absolute coefficients, non-decreasing in every ``Y_c >= |x~_c|``, here ``Y_c`` the largest
-   ``|x~_c|`` over the segment's samples: :func:`sample_relative_segment`; ``K`` the roundings
-   on a term's path), one evaluation per sample plus one of ``f_abs`` per segment;
+1. *Samples*: the computed value of f at the rounded point ``o + t d`` differs from the exact f
+   at the exact point by at most ``eps``, bounded a priori per segment. Default
+   (``settings.ISOLATE_SAMPLE_PRECISION = "float64"``): the point, f and the bound are computed
+   in float64 (:func:`sample_relative_segment` with ``wide=True``, ``u = 2^-53``), so ``eps`` is
+   tiny and the float32 search is limited only by the coefficients' rounding (item 2). With
+   ``"float32"``: the point is computed in float64 and rounded to float32, a *relative*
+   coordinate error, so ``eps <= (gamma_K + gamma_N) f_abs(Y)`` (``f_abs`` with absolute
+   coefficients, non-decreasing in every ``Y_c >= |x~_c|``, here ``Y_c`` the largest ``|x~_c|``
+   over the segment's samples; ``K`` the most roundings on a term's path, counted from the
+   evaluation plan), one evaluation per sample plus one of ``f_abs`` per segment;
    alternatives: :func:`sample` (float32 point, mean value theorem with the computed gradient,
    five evaluations) or one bound per segment (:func:`segment_error`); see
    ``settings.ISOLATE_ERROR_BOUND``. The ray is re-based at its box entry first (one float32
    rounding of the origin), so the coordinates' rounding scales with the region of interest,
    not the camera distance: *the certificate is for the ray from ``fl(o + t_near d)``.*
-2. *Fit*: ``b = M f~``; its rounding is at most ``gamma_{N+2} ||M||_inf max|f~|``.
+2. *Fit*: ``b = M f~`` in the samples' precision; its rounding is at most
+   ``gamma_{N+2} ||M||_inf max|f~|``. A float64 fit is then rounded to float32 once,
+   ``|b - fl(b)| <= u |fl(b)|``: a perturbation of the polynomial, which subdivision (non-negative,
+   row-stochastic) does not amplify, unlike an error in the samples (item 3).
 3. *Subdivision*: the exact coefficients of a level-``l`` node are ``S M f`` (``S``: the
    subdivision matrix), so the sample errors reach them amplified by at most
    ``rho_l = max_{k,i} sum_j |(S_{l,k} M)_ij|`` (:func:`amplification`: exhaustive over the dyadic
@@ -45,11 +52,10 @@ Algorithms*, 2nd ed., §3.1, §5.1).
    exact in the parameter; nodes recomputed from the segment are enlarged by a few ulps to the
    left, so nodes overlap instead of leaving gaps; segments overlap likewise.
 
-Hence ``E = rho_l max_j eps_j + (fit and split rounding)`` (times 1.01 for the float64 constants;
-``eps_j`` from float64 samples on escalated segments, see below)
+Hence ``E = rho_l eps + (fit and split rounding)`` (times 1.01 for the float64 constants)
 and: **a node is discarded only if the exact interpolant of the exact samples has no zero in it,
 so no root of f along the (re-based) ray — sign-changing or of any multiplicity — is lost,
-provided f's float32 evaluation stays within the stated model** (finite values, no overflow).
+provided f's evaluation stays within the stated model** (finite values, no overflow).
 Not guaranteed: the *position* of a tangent (even-multiplicity) root, of a root cluster, or of a
 grazing near-root narrower than the resolution ``E / |p'|``. Such a node is never isolated. At
 the depth limit it is answered by its certain sign change if it has one (``BRACKET``: the first
@@ -59,9 +65,9 @@ every coefficient of a node
 it is reported as a *possible* root at the node's left end: a hit, because a certified method
 must not discard it, and never after the first true root. These possible roots are the
 isolator's false hits (grazing rays, rays past singular points); ``segments="adaptive"``
-removes most of them, and before giving one up it *escalates*: the segment is sampled again with
-f and its bound in float64 (:func:`sample` with ``u = 2^-53``, the values rounded to float32 with
-``u |v|`` added to their bound), which resolves near-zero values that float32 cannot.
+removes most of them. With float32 samples it first *escalates*: the segment is sampled again
+with f and its bound in float64 and fitted in float64 (as by default), which resolves near-zero
+values that float32 cannot.
 
 Adaptive segments
 -----------------
@@ -72,18 +78,18 @@ it refits **from fresh samples of f** on a sub-segment from the failed node's le
 left of it is already certified empty), about four times the node's width (at most
 ``settings.ADAPTIVE_MAX_LEVEL`` halvings in all); after an empty sub-segment the next one starts
 at its end, ``settings.ADAPTIVE_GROW`` levels wider, up to the rest of the extent. At the last
-level a possible root escalates to float64 samples once (above). ``settings.ADAPTIVE_MAX_FITS``
+level a possible root of float32 samples escalates to float64 samples once (above). ``settings.ADAPTIVE_MAX_FITS``
 caps the fits per ray (a ray reaching it reports a possible root: a hit, nothing is discarded). This differs from
 de Casteljau subdivision of one fit: a sub-node inherits its segment's coefficient errors, which
-are set by the largest ``f_abs`` anywhere on the long segment, whereas a refit samples only
-nearby, so its ``eps`` and ``rho_0 eps`` shrink. It is the automatic splitting rule the paper asks
+are set by the long segment (its largest coefficient's float32 rounding; with float32 samples its
+largest ``f_abs``), whereas a refit samples only nearby, so these errors shrink. It is the automatic splitting rule the paper asks
 for; ``single`` and ``uniform`` isolate on the paper's segments without refits.
 
 Dr.Jit: all loops are ``dr.while_loop`` (the search is stackless: the node ``(level, k)``, its
 coefficients and its right sibling's; the next node after an empty right child, ``k + 1`` with
 its trailing zero bits stripped by ``dr.tzcnt``, is recomputed from the segment inside a
 symbolic ``dr.if_stmt``, skipped where no lane of a packet needs it; so is the float64
-escalation). Python loops run only over
+escalation of float32 samples). Python loops run only over
 coefficients and samples.
 
 References: J. M. Lane and R. F. Riesenfeld, "Bounds on a polynomial", BIT 21 (1981); C. Reimers
@@ -828,8 +834,8 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
         return coeffs, Search(eps), rounding
 
     def sample_wide(t0, span):
-        # Escalation: f and its bound in float64 at the same segment's nodes (t in float64), the
-        # values then rounded to the search precision (|v - fl(v)| <= u |fl(v)|, round to nearest).
+        # float64 samples (the default, or the escalation of float32 ones): f and its bound in
+        # float64 at the segment's nodes (t in float64).
         t0w, spanw = Wide(t0), Wide(span)
         if error_bound == "relative":
             wide_values, wide_eps = sample_relative_segment(surface, o, d, t0, span, nodes, wide=True)
