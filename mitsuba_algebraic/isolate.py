@@ -368,9 +368,11 @@ def sample_relative_segment(surface, o, d, t0, span, nodes, wide=False):
     t1 = t0 + span
     scale = [dr.abs(o[c]) + t1 * dr.abs(d[c]) for c in range(3)]
     floor = (floor_ratio * (1.0 - 4.0 * U)) * dr.maximum(dr.maximum(scale[0], scale[1]), scale[2])
-    coords = [dr.maximum(m, floor) * (1.0 + 4.0 * u) for m in largest]
+    # f_abs in float32 even for float64 samples: it has no cancellation (relative error <=
+    # gamma_K), and the coordinates, rounded to float32, are raised by 4 ulps to stay >= Y.
+    coords = [Float(dr.maximum(m, floor)) * (1.0 + 4.0 * U) for m in largest]
     f_abs = _abs_surface(surface).evaluate(*coords)
-    factor = (_gamma(k, u) + _gamma(n, u_point)) * (1.0 + 2.0 * _gamma(k, u)) * _MARGIN
+    factor = (_gamma(k, u) + _gamma(n, u_point)) * (1.0 + 2.0 * _gamma(k)) * _MARGIN
     return values, f_abs * factor
 
 
