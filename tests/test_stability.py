@@ -18,7 +18,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import intersect, presets, reference, settings
+from mitsuba_algebraic import intersect, isolate, presets, reference, segments, settings
 from mitsuba_algebraic.surface import Surface
 
 STEP = settings.DEFAULT_STEP
@@ -139,7 +139,22 @@ def _translated(surface, dx):
                                  bbox=((lo[0] + dx, lo[1], lo[2]), (hi[0] + dx, hi[1], hi[2])))
 
 
-def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_basis():
+@pytest.fixture(scope="module")
+def kummer_far():
+    """The Kummer quartic at the origin and its expanded translate to x = 20, each seen by the same
+    48x27 camera moved along, with the float64 references:
+    ``(base, far, (o0, d0, t0_ref, h0_ref), (o1, d1, t1_ref, h1_ref))``."""
+    base = presets.get("kummer_quartic")
+    far = _translated(base, 20.0)
+    eye, width, height = np.array([0.5, -1.6, 0.6]) * np.linalg.norm(np.subtract(*base.bbox)), 48, 27
+    o0, d0 = _view(tuple(eye), (0.0, 0.0, 0.0), 40.0, width, height)
+    o1, d1 = _view(tuple(eye + [20.0, 0.0, 0.0]), (20.0, 0.0, 0.0), 40.0, width, height)
+    t0_ref, h0_ref = reference.reference_intersect(base, o0, d0)
+    t1_ref, h1_ref = reference.reference_intersect(far, o1, d1)
+    return base, far, (o0, d0, t0_ref, h0_ref), (o1, d1, t1_ref, h1_ref)
+
+
+def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_basis(kummer_far):
     """Moving the Kummer quartic to x = 20 costs accuracy in float32 f, equally for every basis.
 
     The surface is the expanded equation of the translated quartic (coefficients up to 1.6e5 that
@@ -155,13 +170,7 @@ def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_
     (b) the direct march's median grows >= 30x (measured ~440x); (c) every fitted method's median at
     x = 20 is within 3x of the direct march's; (d) monomial / Chebyshev within [0.5, 2].
     """
-    base = presets.get("kummer_quartic")
-    far = _translated(base, 20.0)
-    eye, width, height = np.array([0.5, -1.6, 0.6]) * np.linalg.norm(np.subtract(*base.bbox)), 48, 27
-    o0, d0 = _view(tuple(eye), (0.0, 0.0, 0.0), 40.0, width, height)
-    o1, d1 = _view(tuple(eye + [20.0, 0.0, 0.0]), (20.0, 0.0, 0.0), 40.0, width, height)
-    t0_ref, h0_ref = reference.reference_intersect(base, o0, d0)
-    t1_ref, h1_ref = reference.reference_intersect(far, o1, d1)
+    base, far, (o0, d0, t0_ref, h0_ref), (o1, d1, t1_ref, h1_ref) = kummer_far
     t1_shift, h1_shift = reference.reference_intersect(base, o1 - [20.0, 0.0, 0.0], d1)
     assert h1_ref.mean() > 0.2 and np.array_equal(h1_ref, h1_shift)
     np.testing.assert_allclose(t1_ref[h1_ref], t1_shift[h1_ref], atol=1e-8)
@@ -178,6 +187,37 @@ def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_
     for seg in ("single", "uniform"):
         ratio = far_fit["monomial", seg] / far_fit["chebyshev", seg]
         assert 0.5 <= ratio <= 2.0, (seg, ratio)
+
+
+def test_far_from_origin_the_isolator_keeps_its_accuracy_with_float64_samples(kummer_far):
+    """The same translated Kummer quartic through ``root_finder="isolate"``: with float64 samples of
+    f (the default) the isolator does not degrade, with float32 samples it degrades like the march.
+
+    This pins the cause found above on f's float32 evaluation. Measured median |Δt| (48x27 view):
+    float64 samples 2.9e-7 at the origin and 3.5e-7 at x = 20, the direct march 1.7e-4 at x = 20;
+    float32 samples (``precision="float32"``) 3.2e-7 and 7.9e-5 (at x = 50 they escalate to float64
+    and recover, 4.4e-7). Asserted, with room for a few-fold variation: float64 far <= 3x its near
+    and <= 1/30 of the direct march far; float32 far >= 30x its near; no hit/miss mismatch at x = 20
+    for either precision (the certificate loses no root).
+    """
+    base, far, (o0, d0, t0_ref, h0_ref), (o1, d1, t1_ref, h1_ref) = kummer_far
+
+    def isolate_median(surface, o, d, t_ref, h_ref, precision):
+        oo = mi.Point3f(*(mi.Float(o[:, i]) for i in range(3)))
+        dd = mi.Vector3f(*(mi.Float(d[:, i]) for i in range(3)))
+        t_near, t_far, valid = segments.clip_ray(oo, dd, float("inf"), *surface.bbox, True)
+        t, hit = isolate.first_hit(surface, oo, dd, t_near, t_far, valid, "adaptive", precision=precision)
+        t, hit = np.array(t, dtype=np.float64), np.array(hit, dtype=bool)
+        assert np.array_equal(hit, h_ref), precision
+        return np.median(_abs_dt(t, hit, t_ref, h_ref))
+
+    far_direct = np.median(_abs_dt(*_engine(far, _method("direct", "single"), o1, d1), t1_ref, h1_ref))
+    near64, far64 = (isolate_median(base, o0, d0, t0_ref, h0_ref, "float64"),
+                     isolate_median(far, o1, d1, t1_ref, h1_ref, "float64"))
+    assert far64 <= 3 * near64 and far64 <= far_direct / 30, (near64, far64, far_direct)
+    near32, far32 = (isolate_median(base, o0, d0, t0_ref, h0_ref, "float32"),
+                     isolate_median(far, o1, d1, t1_ref, h1_ref, "float32"))
+    assert far32 >= 30 * near32, (near32, far32)
 
 
 # --- thin features and the march step ---------------------------------------------------------
