@@ -12,7 +12,8 @@ are intersected, in ONE run, by
 * optionally (``--mesh RES``) the alternative users have today: a marching-cubes mesh at
   ``RES^3`` traced by Mitsuba (``mesh_peer``), with its build time reported separately.
 
-Each method runs ``--reps`` times after one untimed call (kernel compilation); a timed call is
+Each method runs once untimed (kernel compilation), then in ``--reps`` round-robin rounds (each
+round calls every method once, so load changes on a shared machine hit all alike); a timed call is
 ``dr.eval`` + ``dr.sync_thread`` around the intersection, so Python tracing is included (as in a
 render). Reported: median and best wall time, the process CPU time of the best call (robust when
 other jobs share the cores), ratios to ``direct``, hit/miss agreement and median
@@ -59,18 +60,27 @@ def camera_rays(bbox, width, height, fov_deg=40.0):
     return o, d
 
 
-def _timed(fn, reps):
-    dr.eval(*fn())  # compile (and run once)
+def _run_once(fn):
+    """``(t, hit, wall seconds, process CPU seconds)`` of one evaluated, synchronised call."""
+    start, cpu = time.perf_counter(), time.process_time()
+    t, hit = fn()
+    dr.eval(t, hit)
     dr.sync_thread()
-    walls, cpus = [], []
+    return t, hit, time.perf_counter() - start, time.process_time() - cpu
+
+
+def _timed_rounds(fns, reps):
+    """One untimed call of each function (compilation), then ``reps`` rounds that call every
+    function once, so load changes on a shared machine hit all alike. Returns per function its
+    ``(t, hit)`` and lists of wall and CPU seconds."""
+    outputs = [_run_once(fn)[:2] for fn in fns]
+    walls, cpus = [[] for _ in fns], [[] for _ in fns]
     for _ in range(reps):
-        start, cpu = time.perf_counter(), time.process_time()
-        t, hit = fn()
-        dr.eval(t, hit)
-        dr.sync_thread()
-        walls.append(time.perf_counter() - start)
-        cpus.append(time.process_time() - cpu)
-    return t, hit, walls, cpus
+        for i, fn in enumerate(fns):
+            *_, wall, cpu = _run_once(fn)
+            walls[i].append(wall)
+            cpus[i].append(cpu)
+    return outputs, walls, cpus
 
 
 def _march_work(surface, method, t, hit, t_near, t_far, valid, length_scale):
@@ -161,8 +171,8 @@ def main():
 
     tn, tf, ls = t_near.numpy(), t_far.numpy(), length_scale.numpy()
     rows = []
-    for name, method in methods:
-        t, hit, walls, cpus = _timed(runner(method), args.reps)
+    outputs, all_walls, all_cpus = _timed_rounds([runner(method) for _, method in methods], args.reps)
+    for (name, method), (t, hit), walls, cpus in zip(methods, outputs, all_walls, all_cpus):
         t, hit = t.numpy(), hit.numpy()
         row = {"method": name, "median_ms": 1e3 * statistics.median(walls), "best_ms": 1e3 * min(walls),
                "cpu_ms": 1e3 * min(cpus)}
