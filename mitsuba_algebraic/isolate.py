@@ -11,10 +11,9 @@ root. With ``E`` the node's error bound:
   root-free (convex-hull property of the Bernstein form) and skipped;
 * a node whose end values ``b_0 = p(lo)``, ``b_N = p(hi)`` are certainly of opposite signs and
   none of whose perturbations within ``E`` has two sign changes (Descartes' rule of signs /
-  variation diminishing), or whose differences ``b_{i+1} - b_i`` (the derivative's Bernstein
-  coefficients over ``N``) are all certainly of one sign within their own bound ``E'`` (p is
-  monotone), holds exactly one simple root; every node left of it was certified empty, so it is
-  the first root, refined by safeguarded Newton iteration to float32 accuracy in t;
+  variation diminishing) holds exactly one simple root; every node left of it was certified
+  empty, so it is the first root, refined by safeguarded Newton iteration to float32 accuracy in
+  t;
 * any other node is halved, until ``settings.ISOLATE_MAX_DEPTH``.
 
 Error model (what is guaranteed)
@@ -45,10 +44,7 @@ Algorithms*, 2nd ed., §3.1, §5.1).
    subdivision matrix), so the sample errors reach them amplified by at most
    ``rho_l = max_{k,i} sum_j |(S_{l,k} M)_ij|`` (:func:`amplification`: exhaustive over the dyadic
    nodes of each level, non-increasing with depth: 46.7, 5.05, 2.37, ... -> 2.10 for N = 6), and
-   each de Casteljau split adds at most ``3 N u max|c|`` (tracked per node). The differences'
-   bound ``E'`` uses ``rho'_l`` (:func:`difference_amplification`, halving with every level, as
-   subdivision halves derivatives) and a tracked rounding that halves per split plus the
-   split's own ``2 x 3 N u max|c|``. Splits at 1/2 are
+   each de Casteljau split adds at most ``3 N u max|c|`` (tracked per node). Splits at 1/2 are
    exact in the parameter; nodes recomputed from the segment are enlarged by a few ulps to the
    left, so nodes overlap instead of leaving gaps; segments overlap likewise.
 
@@ -186,30 +182,6 @@ def _node_matrices(degree, level):
     left, _ = bernstein.bern_split(rows, (k + 1.0) / n)
     _, node = bernstein.bern_split(left, k / (k + 1.0))
     return node
-
-
-@functools.lru_cache(maxsize=None)
-def difference_amplification(degree, levels=None):
-    """``rho'[l]``: bound on how much a sample error reaches the *differences*
-    ``b_{i+1} - b_i`` of a level-``l`` node's coefficients (the derivative's Bernstein
-    coefficients over ``N``).
-
-    ``rho'[l] = max over k, i of sum_j |(D S_{l,k} M)_ij|`` (``D``: forward differences),
-    exhaustive for ``l <= levels``; deeper nodes use ``rho'[levels] 2^(levels - l)``: the derivative
-    of a child is half its parent's, subdivided (``D S_child = S'_{N-1} D S_parent / 2`` with
-    ``S'`` non-negative and row-stochastic).
-
-    Returns
-    -------
-    tuple of float
-    """
-    levels = settings.ISOLATE_AMPLIFICATION_LEVELS if levels is None else levels
-    rho = []
-    for level in range(levels + 1):
-        node = _node_matrices(degree, level)
-        r = max(float(np.abs(b - a).sum(axis=1).max()) for a, b in zip(node[:-1], node[1:]))
-        rho.append(min(r, 0.5 * rho[-1]) if rho else r)
-    return tuple(v * _MARGIN for v in rho)
 
 
 _ABS_SURFACES = weakref.WeakKeyDictionary()
@@ -520,15 +492,15 @@ def isolate_dfs(coeffs, value_error, rounding, active=True, max_depth=None, coun
 
     Notes
     -----
-    Stackless: the state is the node ``(level, k)``, its coefficients and its parent's. Each
-    step classifies the node and performs one de Casteljau split at 1/2
-    (:func:`bernstein.bern_split`): of the node when descending (keep the left half), of the
-    parent when moving to the right sibling after an empty left child. After an empty right
-    child the next node in depth-first order, ``(level', k')`` from ``k + 1`` with its trailing
-    zero bits stripped (``dr.tzcnt``), and its parent are recomputed from the segment's
-    coefficients (:func:`_from_root`) inside a symbolic ``dr.if_stmt``, which the LLVM and CUDA
-    backends skip where no lane of a packet/warp needs it. Every split adds at most
-    ``3 N u max|c|`` to the tracked rounding of its halves.
+    Stackless: the state is the node ``(level, k)``, its coefficients and those of the right
+    sibling of the last node descended into. Each step classifies the node and performs one de
+    Casteljau split at 1/2 (:func:`bernstein.bern_split`); descending keeps the left half and
+    stores the right one, which follows an empty left child. After an empty right child the
+    next node in depth-first order, ``(level', k')`` from ``k + 1`` with its trailing zero bits
+    stripped (``dr.tzcnt``), is recomputed from the segment's coefficients (:func:`_from_root`)
+    inside a symbolic ``dr.if_stmt``, which the LLVM and CUDA backends skip where no lane of a
+    packet/warp needs it. Every split adds at most ``3 N u max|c|`` to the tracked rounding of
+    its halves.
     """
     Float = type(coeffs[0])
     UInt32 = dr.uint32_array_t(Float)
@@ -540,44 +512,24 @@ def isolate_dfs(coeffs, value_error, rounding, active=True, max_depth=None, coun
     # all lie within it is halved rather than given up on; from it on, rho[settled] bounds all.
     settled = next(lv for lv, r in enumerate(rho) if r <= 1.25 * rho[-1])
     rho = rho[:settled + 1]
-    drho = difference_amplification(n)
     split_rounding = _LERP_ROUNDINGS * n * _unit(coeffs[0]) * _MARGIN
     root_rounding = dr.fma(_max_abs(coeffs), 2.0 * split_rounding, rounding)
-    # Rounding of the coefficient differences: the fit's (non-smooth, 2 x rounding) shrinks like
-    # the node (subdivision scales derivatives by the width); a split adds 2 x its own.
-    root_max = _max_abs(coeffs)
-    diff_rounding = 2.0 * Float(rounding)
     with_counter = counter is not None
     width = dr.width(coeffs[0])
     status0 = dr.select(Bool(active), UInt32(_PENDING), UInt32(EMPTY))
 
-    def climb(level, k, node, node_r, node_d):
-        scale = 1.0 / Float(UInt32(1) << level)
-        return _from_root(coeffs, level, k), root_rounding, dr.fma(root_max, 4.0 * split_rounding,
-                                                                   diff_rounding * scale)
+    def climb(level, k, node, node_r):
+        return _from_root(coeffs, level, k), root_rounding
 
-    def keep(level, k, node, node_r, node_d):
-        return node, node_r, node_d
+    def keep(level, k, node, node_r):
+        return node, node_r
 
-    def cond(level, k, status, node, node_r, node_d, sib, sib_r, sib_d, *rest):
+    def cond(level, k, status, node, node_r, sib, sib_r, *rest):
         return status == _PENDING
 
-    def body(level, k, status, node, node_r, node_d, sib, sib_r, sib_d, *rest):
+    def body(level, k, status, node, node_r, sib, sib_r, *rest):
         err = dr.fma(_level_table(level, rho, Float), value_error, node_r)
         empty, single, bracket, unresolved = _classify(node, err)
-        # Monotone (all differences certainly of one sign, a computed difference within u of the
-        # exact one): at most one root, so with a bracket exactly one. Unlike Descartes' test on
-        # the coefficients, whose error does not shrink with the node, the differences' error
-        # shrinks with the width, as the differences themselves do.
-        deep = dr.select(level > len(drho) - 1, level - (len(drho) - 1), 0)
-        derr = dr.fma(_level_table(level, drho, Float) / Float(UInt32(1) << deep), value_error, node_d)
-        derr = derr * (1.0 + 2.0 ** -22)
-        rising = falling = None
-        for a, b in zip(node[:-1], node[1:]):
-            diff = b - a
-            r, f = diff > derr, diff < -derr
-            rising, falling = (r, f) if rising is None else (rising & r, falling & f)
-        single = single | rising | falling
         at_limit = level >= max_depth
         root = ~empty & bracket & single
         limit_bracket = ~empty & ~root & bracket & at_limit
@@ -595,31 +547,28 @@ def isolate_dfs(coeffs, value_error, rounding, active=True, max_depth=None, coun
         left, right = bernstein.bern_split(node, 0.5)
         node_max = _max_abs(node)
         half_r = dr.fma(node_max, split_rounding, node_r)
-        half_d = dr.fma(node_max, 2.0 * split_rounding, 0.5 * node_d)
         sib = [dr.select(descend, rc, c) for rc, c in zip(right, sib)]
         sib_r = dr.select(descend, half_r, sib_r)
-        sib_d = dr.select(descend, half_d, sib_d)
         node = [dr.select(descend, lc, dr.select(sibling, sc, c)) for lc, sc, c in zip(left, sib, node)]
         node_r = dr.select(descend, half_r, dr.select(sibling, sib_r, node_r))
-        node_d = dr.select(descend, half_d, dr.select(sibling, sib_d, node_d))
         level = dr.select(descend, level + 1, dr.select(move, level_next, level))
         k = dr.select(descend, 2 * k, dr.select(move, k_next, k))
-        node, node_r, node_d = dr.if_stmt(args=(level, k, node, node_r, node_d), cond=move & ~sibling,
-                                          true_fn=climb, false_fn=keep, label="isolate_climb")
+        node, node_r = dr.if_stmt(args=(level, k, node, node_r), cond=move & ~sibling,
+                                  true_fn=climb, false_fn=keep, label="isolate_climb")
         status = dr.select(root, UInt32(ROOT), dr.select(possible, UInt32(POSSIBLE),
                            dr.select(limit_bracket, UInt32(BRACKET),
                                      dr.select(finished, UInt32(EMPTY), UInt32(_PENDING)))))
         if with_counter:
             rest = (rest[0] + 1,)
-        return (level, k, status, node, node_r, node_d, sib, sib_r, sib_d) + tuple(rest)
+        return (level, k, status, node, node_r, sib, sib_r) + tuple(rest)
 
     start = [Float(c) for c in coeffs]
-    state = (dr.zeros(UInt32, width), dr.zeros(UInt32, width), status0, start, Float(rounding), diff_rounding,
-             start, Float(rounding), diff_rounding)
+    state = (dr.zeros(UInt32, width), dr.zeros(UInt32, width), status0, start, Float(rounding), start,
+             Float(rounding))
     if with_counter:
         state += (UInt32(counter),)
     out = dr.while_loop(state=state, cond=cond, body=body, label="isolate_dfs")
-    return out[:4] + out[9:]
+    return out[:4] + out[7:]
 
 
 def refine(node, tol, active=True, counter=None):

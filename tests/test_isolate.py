@@ -56,23 +56,6 @@ def test_amplification_is_non_increasing_and_starts_at_the_fit_norm():
         assert rho[-1] < 4.0
 
 
-def test_difference_amplification_bounds_random_nodes_and_halves_with_depth():
-    rng = np.random.default_rng(12)
-    for n in (4, 8):
-        drho = isolate.difference_amplification(n, levels=6)
-        assert all(b <= 0.5 * a * (1 + 1e-12) for a, b in zip(drho, drho[1:]))
-        # Independent check: differences of the node coefficients of the interpolant of random
-        # unit sample errors, node by explicit Bernstein basis conversion on [lo, lo + 2^-l].
-        for level in (0, 3, 6):
-            lo = rng.integers(0, 1 << level) / (1 << level)
-            s = lo + np.linspace(0.0, 1.0, n + 1) / (1 << level)
-            e = rng.uniform(-1.0, 1.0, (200, n + 1))
-            coeffs = e @ isolate.fit_matrix(n).T  # Bernstein coefficients on [0, 1]
-            values = coeffs @ bernstein.bern_basis_matrix(n, s).T  # on the node's grid
-            node = np.linalg.solve(bernstein.bern_basis_matrix(n, np.linspace(0.0, 1.0, n + 1)), values.T).T
-            assert np.abs(np.diff(node, axis=1)).max() <= drho[level]
-
-
 def test_escalation_resolves_rays_past_singular_points():
     # Endrass' octic has 168 nodes; float32 f cancels heavily near them (f_abs >> |f|), so the
     # float32 bound leaves many grazing rays "possible". The float64 escalation must resolve
