@@ -711,11 +711,11 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     error_bound : str or None
         ``relative`` (:func:`sample_relative`), ``sample`` (:func:`sample`) or ``segment``
         (:func:`segment_error`); default ``settings.ISOLATE_ERROR_BOUND``. ``ValueError`` for
-        anything else; only used with ``precision="float32"``. Escalated segments use
-        :func:`sample_relative` in float64 (``sample`` with ``error_bound="sample"``).
+        anything else. It bounds float32 samples; float64 samples use :func:`sample_relative`
+        with ``wide=True`` (:func:`sample` in float64 with ``error_bound="sample"``).
     precision : str or None
         Precision of the samples of f (``settings.ISOLATE_SAMPLE_PRECISION``): ``float64`` (every
-        segment sampled and fitted in float64, see :func:`sample_wide`) or ``float32``
+        segment sampled and fitted in float64, see the module docstring) or ``float32``
         (float32 samples, escalating to float64 where a certificate fails). ``ValueError`` for
         anything else.
     stats : bool
