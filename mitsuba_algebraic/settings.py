@@ -165,9 +165,10 @@ ISOLATE_DOUBLE = False
 #: the Bernstein coefficients are rounded to float32 for the search, a perturbation of the
 #: polynomial that subdivision does not amplify. ``"float32"``: float32 samples (bound from
 #: ISOLATE_ERROR_BOUND), escalating a segment to float64 where its certificate fails; on the
-#: LLVM backend it measured as fast on degree <= 5 and slower from degree 6 on (the
-#: ``isolate adaptive float32`` row of ``scripts/bench_isolate.py``), but it may be the better
-#: choice where float64 arithmetic is slow (consumer GPUs; untested here).
+#: LLVM backend it measured within +-8 % of float64 on degree <= 6 but 1.15x slower on the Barth
+#: sextic and 1.3-1.5x from degree 8 on (the ``isolate adaptive float32`` row of
+#: ``scripts/bench_isolate.py``); it may be the better choice where float64 arithmetic is slow
+#: (consumer GPUs; untested here).
 ISOLATE_SAMPLE_PRECISION = "float64"
 
 #: Error bound of float32 samples of f (``ISOLATE_SAMPLE_PRECISION = "float32"``). ``"relative"``: the point in float64 rounded to float32 (a
