@@ -125,15 +125,19 @@ def native_sphere(bsdf, to_world=None):
     return d
 
 
-def algebraic_sphere(bsdf, to_world=None):
+def algebraic_sphere(bsdf, to_world=None, **method):
     d = {"type": "algebraic", "equation": UNIT_SPHERE,
-         "bbox_min": mi.ScalarPoint3f(-1.1), "bbox_max": mi.ScalarPoint3f(1.1), "bsdf": bsdf}
+         "bbox_min": mi.ScalarPoint3f(-1.1), "bbox_max": mi.ScalarPoint3f(1.1), "bsdf": bsdf, **method}
     if to_world is not None:
         d["to_world"] = to_world
     return d
 
 
 DIFFUSE = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.3, 0.2]}}
+
+#: The shape's intersection methods the render tests run: the default march and the certified
+#: isolator (float64 samples inside the render's kernels).
+METHODS = {"march": {}, "isolate": {"basis": "bernstein", "segments": "adaptive", "root_finder": "isolate"}}
 
 
 # --------------------------------------------------------------------------- parameters
@@ -225,10 +229,11 @@ def test_hide_emitters_with_direct_emission_only_renders_black(cornell):
 
 # --------------------------------------------------------------------------- algebraic sphere
 
-def test_algebraic_sphere_matches_native_sphere_with_shadow_and_reflection():
+@pytest.mark.parametrize("method", METHODS)
+def test_algebraic_sphere_matches_native_sphere_with_shadow_and_reflection(method):
     # spp = 64. The view holds the sphere, its shadow on the floor and its mirror image.
     native = sphere_scene(native_sphere(DIFFUSE))
-    ours = sphere_scene(algebraic_sphere(DIFFUSE))
+    ours = sphere_scene(algebraic_sphere(DIFFUSE, **METHODS[method]))
     assert_blocks_agree(native, {"type": "path"}, ours, {"type": "algebraic_path"}, spp=64)
 
 
@@ -274,11 +279,12 @@ def checker():
 GLASS_VIEW = dict(mirror=False, light=False, environment=1.0)
 
 
-def test_dielectric_algebraic_sphere_refracts_like_native():
+@pytest.mark.parametrize("method", METHODS)
+def test_dielectric_algebraic_sphere_refracts_like_native(method):
     # The checkered floor seen through the glass sphere depends on the normal's orientation
-    # (see the control below).
+    # (see the control below); rays inside the sphere start on its surface.
     native = sphere_scene(native_sphere(GLASS), floor_bsdf=checker(), **GLASS_VIEW)
-    ours = sphere_scene(algebraic_sphere(GLASS), floor_bsdf=checker(), **GLASS_VIEW)
+    ours = sphere_scene(algebraic_sphere(GLASS, **METHODS[method]), floor_bsdf=checker(), **GLASS_VIEW)
     assert_blocks_agree(native, {"type": "path"}, ours, {"type": "algebraic_path"}, spp=64)
 
 
