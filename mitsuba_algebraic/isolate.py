@@ -194,13 +194,6 @@ def _abs_surface(surface):
     return _ABS_SURFACES[surface]
 
 
-def _eval_roundings(surface):
-    """``K``: the most roundings on any term's path in :meth:`Surface.evaluate` or
-    :meth:`Surface.gradient` (powers, the Horner chains' fused multiply-adds, the coefficient's
-    conversion), counted from the evaluation plan (``Surface.roundings``)."""
-    return surface.roundings
-
-
 def _coordinate_bounds(o, d, t0, t1, u=U):
     """``(Delta, Y)`` per coordinate: ``Delta_c = 5 u (|o_c| + t1 |d_c|)`` bounds the rounding of
     ``o_c + t d_c`` (and of ``t`` itself) for ``0 <= t <= t1``; ``Y_c >= |x~_c| + Delta_c`` over
@@ -237,7 +230,7 @@ def sample(surface, o, d, t):
     -----
     With ``x~`` the computed point, ``Delta``/``Y`` from :func:`_coordinate_bounds` (``Y_c``
     floored at a quarter of ``max_c Y_c``: raising a ``Y_c`` only increases the bounds),
-    ``r = max_c Delta_c / Y_c`` and ``K`` from :func:`_eval_roundings`::
+    ``r = max_c Delta_c / Y_c`` and ``K = Surface.roundings``::
 
         error = sum_c Delta_c |df~/dx_c (x~)| + f_abs(Y) (gamma_K + gamma_4K r N + r^2 N^2)
 
@@ -247,7 +240,7 @@ def sample(surface, o, d, t):
     Euler's identity ``sum_c Y_c d_c f_abs(Y) <= N f_abs(Y)`` (second order in ``u``). Costs the
     gradient (3 evaluations) and ``f_abs`` (1) per sample.
     """
-    n, k, u = surface.degree, _eval_roundings(surface), _unit(t)
+    n, k, u = surface.degree, surface.roundings, _unit(t)
     point = [o[c] + t * d[c] for c in range(3)]
     deltas, coords = _coordinate_bounds(o, d, t, t, u)
     floor = 0.25 * dr.maximum(dr.maximum(coords[0], coords[1]), coords[2])
@@ -295,7 +288,7 @@ def sample_relative(surface, o, d, t0, span, x, wide=False):
     majorant is increasing in every ``|x~_c| <= Y_c``), so summed with ``|c_a|`` the point's
     error costs at most ``gamma_N(u') f_abs(Y)``, and the evaluation at ``x~`` at most
     ``gamma_K f_abs(|x~|) <= gamma_K f_abs(Y)`` (Higham §5.1; ``K`` from
-    :func:`_eval_roundings`)::
+    ``Surface.roundings``)::
 
         error = (gamma_K + gamma_N(u')) f_abs(Y) (1 + 2 gamma_K)
 
@@ -323,16 +316,17 @@ def sample_relative_segment(surface, o, d, t0, span, nodes, wide=False):
     """
     Float = type(t0)
     Wide = dr.float64_array_t(Float)
-    n, k = surface.degree, _eval_roundings(surface)
+    n, k = surface.degree, surface.roundings
     # The floor on Y turns the float64 point's absolute error (4 u64 L) into a relative one; float64
     # values afford a higher floor (a tighter u') since f_abs(Y) rarely grows by it.
     floor_ratio = 2.0 ** -4 if wide else 2.0 ** -12
     u, u_point = (2.0 ** -53, 2.0 ** -46) if wide else (U, U * (1.0 + 2.0 ** -13))
     t0w, spanw = Wide(t0), Wide(span)
+    o_wide, d_wide = [Wide(c) for c in o], [Wide(c) for c in d]
     values, largest = [], None
     for x in nodes:
         t = dr.fma(x, spanw, t0w)
-        point = [dr.fma(t, Wide(d[c]), Wide(o[c])) for c in range(3)]
+        point = [dr.fma(t, d_wide[c], o_wide[c]) for c in range(3)]
         point = point if wide else [Float(p) for p in point]
         values.append(surface.evaluate(*point))
         mags = [dr.abs(p) for p in point]
@@ -362,7 +356,7 @@ def segment_error(surface, o, d, t0, t1):
         its gradient once per segment (4 evaluations); looser than :func:`sample` where the
         segment is long compared with the distance to the surface.
     """
-    k = _eval_roundings(surface)
+    k = surface.roundings
     deltas, coords = _coordinate_bounds(o, d, t0, t1)
     absolute = _abs_surface(surface)
     grad = absolute.gradient(*coords)
@@ -787,18 +781,15 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     def sample_wide(t0, span):
         # float64 samples (the default, or the escalation of float32 ones): f and its bound in
         # float64 at the segment's nodes (t in float64).
-        t0w, spanw = Wide(t0), Wide(span)
         if error_bound == "relative":
-            wide_values, wide_eps = sample_relative_segment(surface, o, d, t0, span, nodes, wide=True)
-            wide_eps = [wide_eps] * len(nodes)
+            wide_values, eps = sample_relative_segment(surface, o, d, t0, span, nodes, wide=True)
         else:
+            t0w, spanw = Wide(t0), Wide(span)
             wide_values, wide_eps = zip(*[sample(surface, o_wide, d_wide, dr.fma(x, spanw, t0w)) for x in nodes])
+            eps = functools.reduce(dr.maximum, wide_eps)
         # Fit in float64, then round the coefficients to the search precision: that rounding
         # (|b - fl(b)| <= u |fl(b)|) is a perturbation of the polynomial, which subdivision does not
         # amplify, whereas rounding the values first would be amplified by rho_0.
-        eps = wide_eps[0]
-        for e in wide_eps[1:]:
-            eps = dr.maximum(eps, e)
         coeffs, rounding = certified_fit(list(wide_values))
         coeffs = [Search(c) for c in coeffs]
         rounding = Search(rounding) * _MARGIN + _max_abs(coeffs) * (_unit(coeffs[0]) * _MARGIN)
