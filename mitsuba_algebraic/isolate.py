@@ -706,7 +706,7 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
         ``relative`` (:func:`sample_relative`), ``sample`` (:func:`sample`) or ``segment``
         (:func:`segment_error`); default ``settings.ISOLATE_ERROR_BOUND``. ``ValueError`` for
         anything else. It bounds float32 samples; float64 samples use :func:`sample_relative`
-        with ``wide=True`` (:func:`sample` in float64 with ``error_bound="sample"``).
+        with ``wide=True`` for ``relative`` and :func:`sample` in float64 otherwise.
     precision : str or None
         Precision of the samples of f (``settings.ISOLATE_SAMPLE_PRECISION``): ``float64`` (every
         segment sampled and fitted in float64, see the module docstring) or ``float32``
@@ -767,11 +767,8 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
             values, eps = sample_relative_segment(surface, o, d, t0, span, nodes)
             values = [Search(v) for v in values]
         elif per_sample:
-            values, eps = [], None
-            for x in nodes:
-                v, e = sample(surface, o, d, dr.fma(x, span, t0))
-                values.append(Search(v))
-                eps = e if eps is None else dr.maximum(eps, e)
+            values, errors = zip(*[sample(surface, o, d, dr.fma(x, span, t0)) for x in nodes])
+            values, eps = [Search(v) for v in values], functools.reduce(dr.maximum, errors)
         else:
             values = [Search(g(dr.fma(x, span, t0))) for x in nodes]
             eps = segment_error(surface, o, d, t0, (t0 + span) * (1.0 + 2.0 ** -20))

@@ -171,11 +171,12 @@ ISOLATE_DOUBLE = False
 #: (consumer GPUs; untested here).
 ISOLATE_SAMPLE_PRECISION = "float64"
 
-#: Error bound of float32 samples of f (``ISOLATE_SAMPLE_PRECISION = "float32"``). ``"relative"``: the point in float64 rounded to float32 (a
-#: relative coordinate error), (gamma_K + gamma_N) f_abs (1 extra evaluation, of f_abs, per
-#: segment; about as tight as "sample" on the presets). ``"sample"``: float32 point, a-priori
-#: gamma_K f_abs plus the computed gradient for the coordinates' rounding (about 4 extra
-#: evaluations per sample).
+#: Error bound of float32 samples of f (``ISOLATE_SAMPLE_PRECISION = "float32"``; with float64
+#: samples ``"relative"`` selects its float64 form, ``"sample"`` and ``"segment"`` ``"sample"``'s).
+#: ``"relative"``: the point in float64 rounded to float32 (a relative coordinate error),
+#: (gamma_K + gamma_N) f_abs (1 extra evaluation, of f_abs, per segment; about as tight as
+#: "sample" on the presets). ``"sample"``: float32 point, a-priori gamma_K f_abs plus the computed
+#: gradient for the coordinates' rounding (about 4 extra evaluations per sample).
 #: ``"segment"``: one bound per segment from f_abs and its gradient at the segment's coordinate
 #: bounds (4 evaluations per segment; loosest).
 ISOLATE_ERROR_BOUND = "relative"

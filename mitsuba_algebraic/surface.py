@@ -73,28 +73,8 @@ def _run(plan, x, y, z, mul, fma):
         cache.clear()
 
 
-class _Counter:
-    """Stand-in operand that counts the multiplications a plan performs."""
-
-    count = 0
-
-
-def _count_multiplies(plan):
-    def mul(a, b):
-        _Counter.count += 1
-        return _Counter
-
-    def fma(a, b, c):
-        _Counter.count += 1
-        return _Counter
-
-    _Counter.count = 0
-    _run(plan, _Counter, _Counter, _Counter, mul, fma)
-    return _Counter.count
-
-
 class _Path:
-    """Stand-in operand: the most roundings on any term's path to this value."""
+    """Stand-in operand of :func:`_trace`: the most roundings on any term's path to this value."""
 
     def __init__(self, roundings):
         self.roundings = roundings
@@ -105,18 +85,26 @@ def _roundings(value):
     return value.roundings if isinstance(value, _Path) else 1
 
 
-def _rounding_depth(plan):
-    """Most roundings on any term's path through :func:`_run` (a product or fma rounds once, a
-    coefficient once): with ``K`` this, the computed value is ``sum_a c_a x^a (1 + theta_a)``,
-    ``|theta_a| <= gamma_K`` (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
-    Lemma 3.1), for inputs ``x`` taken as exact."""
+def _trace(plan):
+    """``(multiplications, roundings)`` of one evaluation of ``plan`` by :func:`_run`: the products
+    it performs (fma included), and the most roundings on any term's path (a product or fma
+    rounds once, a coefficient once). With ``K`` the latter, the computed value is
+    ``sum_a c_a x^a (1 + theta_a)``, ``|theta_a| <= gamma_K`` (Higham, *Accuracy and Stability of
+    Numerical Algorithms*, 2nd ed., Lemma 3.1), for inputs ``x`` taken as exact."""
+    count = 0
+
     def mul(a, b):
+        nonlocal count
+        count += 1
         return _Path(_roundings(a) + _roundings(b) + 1)
 
     def fma(a, b, c):
+        nonlocal count
+        count += 1
         return _Path(max(_roundings(a) + _roundings(b), _roundings(c)) + 1)
 
-    return _roundings(_run(plan, _Path(0), _Path(0), _Path(0), mul, fma))
+    roundings = _roundings(_run(plan, _Path(0), _Path(0), _Path(0), mul, fma))
+    return count, roundings
 
 
 def _derivative(terms, axis):
@@ -219,8 +207,8 @@ class Surface:
         self._plan = _plan(self.terms)
         self._grad_plans = tuple(_plan(d) if d else None
                                  for d in (_derivative(self.terms, a) for a in range(3)))
-        self.multiplications = _count_multiplies(self._plan)
-        self.roundings = max(_rounding_depth(p) for p in (self._plan,) + self._grad_plans if p is not None)
+        self.multiplications, roundings = _trace(self._plan)
+        self.roundings = max([roundings] + [_trace(p)[1] for p in self._grad_plans if p is not None])
 
     @classmethod
     def from_equation(cls, text, name="", bbox=None):
