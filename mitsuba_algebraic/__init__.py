@@ -22,6 +22,7 @@ from . import chebyshev
 from . import segments
 from . import march
 from . import isolate
+from . import methods
 from . import intersect
 from . import reference
 from . import compare

@@ -113,8 +113,15 @@ def _error_matrix(cls, n, u):
 
 
 def names():
-    """Names of the fitted bases, ``settings.BASES``."""
-    return settings.BASES
+    """Names of the registered fitted bases (``monomial``, ``bernstein``, ``lagrange``, ``chebyshev``)."""
+    _load_builtin()
+    return tuple(_REGISTRY)
+
+
+def _load_builtin():
+    # The subclasses live in modules that import this one; importing them here (at call time)
+    # fills the registry without a circular import.
+    from . import bernstein, chebyshev, lagrange, monomial  # noqa: F401
 
 
 def get(name, degree):
@@ -123,7 +130,7 @@ def get(name, degree):
     Parameters
     ----------
     name : str
-        One of ``settings.BASES``: ``monomial``, ``bernstein``, ``lagrange``, ``chebyshev``.
+        One of :func:`names`: ``monomial``, ``bernstein``, ``lagrange``, ``chebyshev``.
     degree : int
         Polynomial degree, ``1..settings.MAX_DEGREE``.
 
@@ -132,13 +139,11 @@ def get(name, degree):
     ValueError
         Unknown ``name`` (the message lists the accepted names) or degree out of range.
     """
-    # The subclasses live in modules that import this one; importing them here (at call time)
-    # fills the registry without a circular import.
-    from . import bernstein, chebyshev, lagrange, monomial  # noqa: F401
+    _load_builtin()
     if not isinstance(name, str):
         raise TypeError(f"basis.get(): name must be a str, got {type(name).__name__}")
     if name not in _REGISTRY:
-        raise ValueError(f"basis.get(): unknown basis {name!r}; accepted: {', '.join(settings.BASES)}")
+        raise ValueError(f"basis.get(): unknown basis {name!r}; accepted: {', '.join(names())}")
     return _instance(name, degree)
 
 

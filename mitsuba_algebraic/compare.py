@@ -24,35 +24,33 @@ Method specs (a small grammar, parsed without ``eval``)
 -------------------------------------------------------
 ::
 
-    SPEC     := BASIS [ "/" SEGMENTS ] { "/" KEY "=" VALUE }
-    BASIS    := monomial | bernstein | lagrange | chebyshev | direct
-    SEGMENTS := single | uniform | any scheme a root finder adds (e.g. adaptive)
+    SPEC     := HEAD [ "/" SEGMENTS ] { "/" KEY "=" VALUE }
+    HEAD     := BASIS | ROOT_FINDER
+    BASIS    := monomial | bernstein | lagrange | chebyshev | direct     (the paper's march)
+    ROOT_FINDER := isolate | march
+    SEGMENTS := single | uniform | adaptive (isolate only) | any registered scheme
     KEY      := step | segment_length | max_segments | root_finder
 
 e.g. ``chebyshev/uniform``, ``monomial/single``, ``direct``, ``bernstein/single/step=0.01``,
-``chebyshev/adaptive/root_finder=isolate``. Omitted fields take :class:`intersect.Method`'s
-defaults (``segments="uniform"``, ``step=0.005``, ...); ``direct`` takes no ``SEGMENTS``. The
-values are validated by :class:`intersect.Method`, so newly registered bases, schemes and root
-finders are accepted by name without changes here.
+``isolate`` (= ``isolate/adaptive``), ``isolate/uniform``, ``bernstein/adaptive/root_finder=isolate``.
+A spec that starts with a basis is the paper's march unless it sets ``root_finder``
+(:func:`mitsuba_algebraic.methods.method_from`); omitted fields take the option type's defaults
+(``segments="uniform"``, ``step=0.005`` for the march); ``direct`` takes only ``step``. Parsing and
+validation live in :func:`mitsuba_algebraic.methods.parse` (the shape's ``method`` parameter reads
+the same grammar), so newly registered bases, schemes and root finders are accepted by name.
 """
 import csv
 import dataclasses
 import math
-import re
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import intersect
+from . import methods as method_options  # compare() has an argument named methods
 from . import reference
 from . import settings
-
-#: Keys a method spec may set (``KEY=VALUE``) and how their values are read.
-SPEC_KEYS = ("step", "segment_length", "max_segments", "root_finder")
-_NUMBER = re.compile(r"^[+]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
-_INTEGER = re.compile(r"^\d+$")
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 #: Columns of the CSV written by :func:`write_csv`.
 CSV_COLUMNS = (
@@ -65,96 +63,28 @@ CSV_COLUMNS = (
 
 
 # ---------------------------------------------------------------------- method specs
-def _spec_value(spec, key, text):
-    if key in ("step", "segment_length"):
-        if not _NUMBER.match(text):
-            raise ValueError(f"method spec {spec!r}: {key} must be a positive decimal number, got {text!r}")
-        return float(text)
-    if key == "max_segments":
-        if not _INTEGER.match(text):
-            raise ValueError(f"method spec {spec!r}: max_segments must be a positive integer, got {text!r}")
-        return int(text)
-    if not _NAME.match(text):
-        raise ValueError(f"method spec {spec!r}: root_finder must be a name, got {text!r}")
-    return text
-
-
 def parse_method(spec):
-    """Parse a method spec (see the module docstring) into an :class:`intersect.Method`.
-
-    Parameters
-    ----------
-    spec : str
-        e.g. ``"chebyshev/uniform"``, ``"direct"``, ``"bernstein/single/step=0.01"``.
-
-    Returns
-    -------
-    intersect.Method
-
-    Raises
-    ------
-    ValueError
-        Malformed spec, unknown or repeated key, bad number, or a choice that
-        :class:`intersect.Method` rejects; the message names the spec, the field and the
-        accepted values.
-    """
-    if not isinstance(spec, str):
-        raise ValueError(f"method spec must be a string like 'chebyshev/uniform', got {type(spec).__name__}")
-    parts = [p.strip() for p in spec.strip().split("/")]
-    accepted = ", ".join(settings.BASIS_CHOICES)
-    if not parts[0]:
-        raise ValueError(f"method spec {spec!r}: empty basis; accepted bases: {accepted}")
-    if "=" in parts[0]:
-        raise ValueError(f"method spec {spec!r}: the first field must be the basis ({accepted}), got {parts[0]!r}")
-    args = {"basis": parts[0]}
-    for index, part in enumerate(parts[1:], 1):
-        if not part:
-            raise ValueError(f"method spec {spec!r}: empty field (doubled or trailing '/')")
-        key, sep, value = (p.strip() for p in part.partition("="))
-        if not sep:
-            if index != 1:
-                raise ValueError(f"method spec {spec!r}: {part!r} must be KEY=VALUE with KEY one of "
-                                 f"{', '.join(SPEC_KEYS)} (the segments scheme comes right after the basis)")
-            if args["basis"] == "direct":
-                raise ValueError(f"method spec {spec!r}: 'direct' marches f itself and takes no segments scheme")
-            args["segments"] = part
-            continue
-        if key not in SPEC_KEYS:
-            raise ValueError(f"method spec {spec!r}: unknown key {key!r}; accepted keys: {', '.join(SPEC_KEYS)}")
-        if key in args:
-            raise ValueError(f"method spec {spec!r}: {key} given twice")
-        args[key] = _spec_value(spec, key, value)
-    try:
-        return intersect.Method(**args)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"method spec {spec!r}: {str(error).removeprefix('Method: ')}") from error
+    """Parse a method spec (see the module docstring) into an option type of
+    :mod:`mitsuba_algebraic.methods` (:func:`mitsuba_algebraic.methods.parse`)."""
+    return method_options.parse(spec)
 
 
 def method_label(method):
-    """Canonical spec of a method: only fields that differ from the defaults (besides the
-    segments scheme of a fitted basis) are written; ``parse_method(method_label(m)) == m``."""
-    if method.basis == "direct":
-        parts = ["direct"]
-    else:
-        parts = [method.basis, method.segments]
-    default = intersect.Method()
-    for key in SPEC_KEYS:
-        if key in ("segment_length", "max_segments") and (method.basis == "direct" or method.segments == "single"):
-            continue
-        value = getattr(method, key)
-        if value != getattr(default, key):
-            parts.append(f"{key}={value:g}" if isinstance(value, float) else f"{key}={value}")
-    return "/".join(parts)
+    """Canonical spec of a method (:func:`mitsuba_algebraic.methods.label`);
+    ``parse_method(method_label(m)) == m``."""
+    return method_options.label(method)
 
 
 # ---------------------------------------------------------------------- the view
 @dataclasses.dataclass
 class ShapeView:
-    """One algebraic shape of a view: its surface, box, method and object-space rays."""
+    """One algebraic shape of a view: its surface, region of interest (box, or sphere with
+    ``bbox_min = bbox_max = None``), method and object-space rays."""
 
     surface: object
-    bbox_min: tuple
-    bbox_max: tuple
+    bbox_min: object
+    bbox_max: object
+    sphere: object
     method: object
     to_world: np.ndarray  # 4x4 float64
     o: np.ndarray  # object-space origins (n, 3), float32-rounded, as float64
@@ -206,7 +136,7 @@ def view_from_scene(scene, resolution=None):
         # round to float32 once: engine and reference see bit-identical rays
         o_obj = (o @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32).astype(np.float64)
         d_obj = (d @ inv[:3, :3].T).astype(np.float32).astype(np.float64)
-        views.append(ShapeView(s.surface, tuple(s.bbox_min), tuple(s.bbox_max), s.method, m, o_obj, d_obj))
+        views.append(ShapeView(s.surface, s.bbox_min, s.bbox_max, s.clip_sphere, s.method, m, o_obj, d_obj))
     return View(reference.film_shape(sensor), o, d, views)
 
 
@@ -262,7 +192,7 @@ def _image(view, t, hit, which):
 
 def reference_image(view):
     """Float64 reference: dict of ``depth``, ``hit``, ``shaded`` images (H, W)."""
-    ts = [reference.reference_intersect(s.surface, s.o, s.d, np.inf, s.bbox_min, s.bbox_max)[0]
+    ts = [reference.reference_intersect(s.surface, s.o, s.d, np.inf, s.bbox_min, s.bbox_max, s.sphere)[0]
           for s in view.shapes]
     return _image(view, *_nearest(ts))
 
@@ -278,7 +208,8 @@ def _frame(view, method):
     t_best, which, normal = dr.inf, mi.UInt32(0), mi.Vector3f(0.0)
     for k, (s, (o, d)) in enumerate(zip(view.shapes, view._dr_rays)):
         m = s.method if method is None else method
-        t, hit = intersect.intersect(s.surface, m, o, d, mi.Float(np.inf), s.bbox_min, s.bbox_max)
+        t, hit = intersect.intersect(s.surface, m, o, d, mi.Float(np.inf), s.bbox_min, s.bbox_max,
+                                     sphere=s.sphere)
         p = dr.fma(d, t, o)
         grad = mi.Vector3f(*s.surface.gradient(p.x, p.y, p.z))
         inv = np.linalg.inv(s.to_world)[:3, :3]
@@ -340,7 +271,7 @@ def time_frames(view, methods, reps, progress=None, budget_s=None):
     Parameters
     ----------
     view : View
-    methods : sequence of intersect.Method or None
+    methods : sequence of methods.Method or None
         ``None``: each shape's own method.
     reps : int
         Timed rounds (>= 1).
@@ -460,11 +391,13 @@ def metrics(image, ref):
 
 # ---------------------------------------------------------------------- comparison
 def _method_fields(method):
-    """The method's fields for a CSV row; those that do not apply are blank ('-' segments for direct)."""
-    fields = dataclasses.asdict(method)
-    if method.basis == "direct":
-        fields.update(segments="-", segment_length="", max_segments="")
-    elif method.segments == "single":
+    """The method's flat parameters for a CSV row; those that do not apply are blank ('-' segments
+    for direct, no segment_length/max_segments unless uniform)."""
+    fields = {key: "" for key in method_options.PARAMETERS}
+    fields.update(method.parameters())
+    if "segments" not in method.parameters():
+        fields["segments"] = "-"
+    elif method.segments != "uniform":
         fields.update(segment_length="", max_segments="")
     return fields
 
@@ -487,11 +420,11 @@ def compare(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, prog
     Parameters
     ----------
     view : View
-    methods : sequence of str or intersect.Method
+    methods : sequence of str or methods.Method
         Specs are parsed with :func:`parse_method`.
     direct : bool
         Also compare every method with the direct march (``*_vs_direct`` columns): the first
-        ``direct`` method given, else ``Method(basis="direct")`` (default step) added as a row.
+        ``direct`` method given, else ``methods.Direct()`` (default step) added as a row.
     reps : int
         Timing repetitions per method (0: no timing).
     progress : callable, optional
@@ -501,7 +434,7 @@ def compare(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, prog
     -------
     Comparison
     """
-    parsed = [m if isinstance(m, intersect.Method) else parse_method(m) for m in methods]
+    parsed = [m if isinstance(m, method_options.Method) else parse_method(m) for m in methods]
     if not parsed:
         raise ValueError("compare: give at least one method")
     if min(view.shape) < settings.COMPARE_MIN_SIZE:
@@ -516,7 +449,7 @@ def compare(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, prog
     if direct:
         direct_method = next((m for m in parsed if m.basis == "direct"), None)
         if direct_method is None:
-            direct_method = intersect.Method(basis="direct")
+            direct_method = method_options.Direct()
             parsed.append(direct_method)
     _check_reps(reps, 0)
     # timing first: its first round compiles the kernels the images then reuse
@@ -651,9 +584,10 @@ def add_command(subparsers):
         description="Intersect the primary rays of a scene's first sensor with its algebraic shapes by each "
                     "method, shade them identically and compare with the float64 reference: SSIM, depth error "
                     "and hit/miss disagreement maps, timings. Writes OUTDIR/compare.png and OUTDIR/compare.csv. "
-                    "Method spec: BASIS[/SEGMENTS][/KEY=VALUE...], BASIS in "
-                    f"{', '.join(settings.BASIS_CHOICES)}, KEY in {', '.join(SPEC_KEYS)}; "
-                    "e.g. chebyshev/uniform, monomial/single, direct, bernstein/single/step=0.01.")
+                    "Method spec: HEAD[/SEGMENTS][/KEY=VALUE...], HEAD a basis in "
+                    f"{', '.join(method_options.basis_choices())} (the paper's march) or "
+                    f"{', '.join(method_options.root_finders())}, KEY in {', '.join(method_options.SPEC_KEYS)}; "
+                    "e.g. isolate, chebyshev/uniform, monomial/single, direct, bernstein/single/step=0.01.")
     p.add_argument("scene", type=cli.existing_file, metavar="SCENE.xml", help="Mitsuba 3 XML scene file")
     p.add_argument("--methods", nargs="+", type=_method_arg, required=True, metavar="SPEC",
                    help="method specs to compare, e.g. chebyshev/uniform monomial/single direct")

@@ -101,7 +101,6 @@ import drjit as dr
 import numpy as np
 
 from . import bernstein
-from . import intersect
 from . import polyutils
 from . import segments
 from . import settings
@@ -694,7 +693,7 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     segments_mode : str
         ``adaptive`` (refit on sub-segments where a certificate fails, see the module
         docstring) or a registered planner (``single``, ``uniform``: fixed segments, no refits).
-    method : intersect.Method or None
+    method : methods.Isolate or None
         Supplies ``segment_length`` / ``max_segments`` to planners (default: the settings').
     max_level, max_depth : int or None
         Deepest refit level (``settings.ADAPTIVE_MAX_LEVEL``; 0 unless adaptive) and subdivision
@@ -875,15 +874,3 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     fits = counters[0]
     return t, hit, {"fits": fits, "f_evals": fits * (n + 1), "splits": counters[1],
                     "bern_evals": bern_evals}
-
-
-def _ray_finder(surface, method, o, d, t_near, t_far, active):
-    """``intersect``'s ray finder for ``root_finder="isolate"`` (see :func:`first_hit`)."""
-    return first_hit(surface, o, d, t_near, t_far, active, method.segments, method)
-
-
-# A ray finder, not a per-segment one: the certificate needs the samples' error bounds, and
-# ``adaptive`` refits on sub-segments it chooses itself.
-# It fits the Bernstein form itself (converting another basis' fit would cost the same O(N^2) and
-# add that fit's rounding to the bound), hence basis="bernstein" only.
-intersect.register_root_finder("isolate", ray=_ray_finder, segment_modes=("adaptive",), bases=("bernstein",))

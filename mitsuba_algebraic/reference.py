@@ -85,6 +85,28 @@ def clip_to_box(o, d, tmax, bbox_min, bbox_max):
     return t_near, t_far, valid
 
 
+def clip_to_sphere(o, d, tmax, center, radius):
+    """Clip rays to the ball ``|p - center| <= radius`` and to ``[0, tmax]`` (float64).
+
+    Parameters and returns as :func:`clip_to_box`. The half chord is measured from the ray's
+    closest approach to the centre (no cancellation for origins far from the ball).
+    """
+    o = np.asarray(o, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    q = o - np.asarray(center, dtype=np.float64)
+    dd = np.sum(d * d, axis=1)
+    moving = dd > 0.0
+    dd = np.where(moving, dd, 1.0)
+    t_mid = -np.sum(q * d, axis=1) / dd
+    closest = q + t_mid[:, None] * d
+    h2 = float(radius) ** 2 - np.sum(closest * closest, axis=1)
+    half = np.sqrt(np.maximum(h2, 0.0) / dd)
+    t_near = np.maximum(t_mid - half, 0.0)
+    t_far = np.minimum(t_mid + half, np.broadcast_to(np.asarray(tmax, dtype=np.float64), t_near.shape))
+    valid = moving & (h2 >= 0.0) & (t_near <= t_far)
+    return t_near, t_far, valid
+
+
 def chebyshev_fit_matrix(degree, count):
     """Matrix C with ``coeffs = values @ C.T``: Chebyshev coefficients 0..degree of the
     polynomial sampled at the ``count`` first-kind Chebyshev points (descending on [-1, 1]).
@@ -307,7 +329,7 @@ def _first_crossings(surface, o, d, a, b, cand, slack_lo, slack_hi):
     return found, lo, hi, start_t
 
 
-def reference_intersect(surface, o, d, tmax=np.inf, bbox_min=None, bbox_max=None):
+def reference_intersect(surface, o, d, tmax=np.inf, bbox_min=None, bbox_max=None, sphere=None):
     """First odd-multiplicity root of f(o + t d) in the clipped ray extent, in float64.
 
     Parameters
@@ -319,7 +341,9 @@ def reference_intersect(surface, o, d, tmax=np.inf, bbox_min=None, bbox_max=None
     tmax : float or array_like, optional
         Largest ray parameter (scalar or ``(n,)``).
     bbox_min, bbox_max : sequence of 3 floats, optional
-        Region of interest; default ``surface.bbox``.
+        Region of interest; default ``surface.bbox`` (unless ``sphere`` is given).
+    sphere : (center, radius), optional
+        A ball as the region of interest instead of the box (e.g. a ``segments.Sphere``).
 
     Returns
     -------
@@ -353,7 +377,9 @@ def reference_intersect(surface, o, d, tmax=np.inf, bbox_min=None, bbox_max=None
     d = np.asarray(d, dtype=np.float64)
     if o.ndim != 2 or o.shape[1] != 3 or d.shape != o.shape:
         raise ValueError(f"reference_intersect: o and d must both have shape (n, 3), got {o.shape} and {d.shape}")
-    if bbox_min is None or bbox_max is None:
+    if sphere is not None and (bbox_min is not None or bbox_max is not None):
+        raise ValueError("reference_intersect: give a box (bbox_min, bbox_max) or a sphere, not both")
+    if sphere is None and (bbox_min is None or bbox_max is None):
         if getattr(surface, "bbox", None) is None:
             raise ValueError("reference_intersect: pass bbox_min/bbox_max, the surface has no default bbox")
         bbox_min, bbox_max = surface.bbox
@@ -362,15 +388,18 @@ def reference_intersect(surface, o, d, tmax=np.inf, bbox_min=None, bbox_max=None
     chunk = settings.REFERENCE_CHUNK  # bounds the memory of the per-piece sample arrays
     for i in range(0, o.shape[0], chunk):
         t_out[i:i + chunk] = _intersect_chunk(surface, o[i:i + chunk], d[i:i + chunk], tmax[i:i + chunk],
-                                              bbox_min, bbox_max)
+                                              bbox_min, bbox_max, sphere)
     return t_out, np.isfinite(t_out)
 
 
-def _intersect_chunk(surface, o, d, tmax, bbox_min, bbox_max):
+def _intersect_chunk(surface, o, d, tmax, bbox_min, bbox_max, sphere):
     """:func:`reference_intersect` on one chunk of rays; returns t (inf on a miss)."""
     n = o.shape[0]
     t_out = np.full(n, np.inf)
-    t_near, t_far, valid = clip_to_box(o, d, tmax, bbox_min, bbox_max)
+    if sphere is None:
+        t_near, t_far, valid = clip_to_box(o, d, tmax, bbox_min, bbox_max)
+    else:
+        t_near, t_far, valid = clip_to_sphere(o, d, tmax, *sphere)
     rays = np.nonzero(valid)[0]
     if rays.size == 0:
         return t_out
@@ -518,7 +547,7 @@ def shade(normals, hit, d):
     return np.where(np.asarray(hit, dtype=bool), np.clip(value, 0.0, 1.0), 0.0)
 
 
-def reference_images(surface, o, d, shape, tmax=np.inf, bbox_min=None, bbox_max=None, to_world=None):
+def reference_images(surface, o, d, shape, tmax=np.inf, bbox_min=None, bbox_max=None, to_world=None, sphere=None):
     """Reference depth / normal / hit / shaded images of a view.
 
     Parameters
@@ -536,6 +565,8 @@ def reference_images(surface, o, d, shape, tmax=np.inf, bbox_min=None, bbox_max=
     to_world : array_like, optional
         4x4 object-to-world matrix (affine); identity if omitted. Rays are mapped to object
         space with its inverse, which preserves the ray parameter t.
+    sphere : (center, radius), optional
+        Object-space ball as the region of interest instead of the box.
 
     Returns
     -------
@@ -555,7 +586,7 @@ def reference_images(surface, o, d, shape, tmax=np.inf, bbox_min=None, bbox_max=
     inv = np.linalg.inv(m)
     o_obj = o @ inv[:3, :3].T + inv[:3, 3]
     d_obj = d @ inv[:3, :3].T
-    t, hit = reference_intersect(surface, o_obj, d_obj, tmax, bbox_min, bbox_max)
+    t, hit = reference_intersect(surface, o_obj, d_obj, tmax, bbox_min, bbox_max, sphere)
     p_obj = o_obj + np.where(hit, t, 0.0)[:, None] * d_obj
     n_obj = reference_normals(surface, p_obj)
     n_world = n_obj @ inv[:3, :3]  # inverse-transpose: n_w = inv^T n_o (row vectors)

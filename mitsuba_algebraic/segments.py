@@ -1,7 +1,7 @@
-"""Ray/box clipping and the segmenting schemes that split a ray's extent into fitting segments.
+"""Ray clipping to the region of interest, and the segmenting schemes that split a ray's extent.
 
-:func:`clip_ray` intersects a ray with the region of interest (an axis-aligned box) and
-``[0, tmax]``. A *segmenting scheme* then splits the clipped extent ``[t_near, t_far]`` into
+:func:`clip_ray` intersects a ray with the region of interest (an axis-aligned box, or a ball
+given as a :class:`Sphere`: the round cut of the SURFER galleries) and ``[0, tmax]``. A *segmenting scheme* then splits the clipped extent ``[t_near, t_far]`` into
 segments, on each of which the engine fits one polynomial.
 
 Built-in schemes
@@ -19,8 +19,8 @@ Built-in schemes
 Adding a scheme (the hook)
 --------------------------
 A scheme is a *planner* ``planner(extent, method) -> SegmentPlan`` registered under a name with
-:func:`register` (and listed in ``settings.SEGMENT_MODES`` so that ``intersect.Method`` accepts
-it; ``Method`` validates against :func:`names`). ``extent`` is an :class:`Extent`: ``g`` (the
+:func:`register` (the method option types of :mod:`mitsuba_algebraic.methods` validate
+``segments`` against :func:`names`). ``extent`` is an :class:`Extent`: ``g`` (the
 surface along the ray, ``g(t) = f(o + t d)``, usable for adaptive decisions), ``t_near``,
 ``t_far``, ``length_scale`` (object-space length per unit of ``t``, i.e. ``|d|``) and ``active``.
 The returned :class:`SegmentPlan` holds ``count``, the per-lane number of segments (a Dr.Jit
@@ -46,6 +46,13 @@ class Extent(NamedTuple):
     t_far: object
     length_scale: object
     active: object
+
+
+class Sphere(NamedTuple):
+    """A spherical region of interest: ``|p - center| <= radius`` (object space)."""
+
+    center: tuple
+    radius: float
 
 
 class SegmentPlan(NamedTuple):
@@ -77,8 +84,8 @@ def plan(name, extent, method):
     return _PLANNERS[name](extent, method)
 
 
-def clip_ray(o, d, tmax, bbox_min, bbox_max, active=True):
-    """Clip the ray ``o + t d`` to the box ``[bbox_min, bbox_max]`` and to ``[0, tmax]``.
+def clip_ray(o, d, tmax, bbox_min, bbox_max, active=True, sphere=None):
+    """Clip the ray ``o + t d`` to the region of interest and to ``[0, tmax]``.
 
     Parameters
     ----------
@@ -86,25 +93,42 @@ def clip_ray(o, d, tmax, bbox_min, bbox_max, active=True):
         Origin and direction (``d`` need not be unit length).
     tmax : Float or float
         Largest ``t`` of interest (may be ``inf``).
-    bbox_min, bbox_max : 3-sequences of float
-        Box corners.
+    bbox_min, bbox_max : 3-sequences of float or None
+        Box corners (``None`` with ``sphere``).
     active : Bool or bool
+    sphere : Sphere, optional
+        A ball as the region of interest instead of the box.
 
     Returns
     -------
     (t_near, t_far, valid)
         ``0 <= t_near <= t_far <= tmax`` where ``valid``; ``valid`` is false for inactive lanes,
-        rays missing the box, ``d == 0`` and empty extents;
+        rays missing the region, ``d == 0`` and empty extents;
         ``t_far`` is finite where ``valid``.
 
     Notes
     -----
-    Slab test (T. L. Kay and J. T. Kajiya, "Ray tracing complex scenes", SIGGRAPH 1986;
+    Box: slab test (T. L. Kay and J. T. Kajiya, "Ray tracing complex scenes", SIGGRAPH 1986;
     A. Williams et al., "An efficient and robust ray-box intersection algorithm", JGT 10(1),
     2005). A direction component equal to zero is handled explicitly (the ray is inside that slab
     for all ``t`` or for none) instead of relying on ``0 * inf``.
+    Sphere: the half chord from the ray's closest approach to the centre (E. Haines et al.,
+    "Precision improvements for ray/sphere intersection", Ray Tracing Gems, 2019), which avoids
+    the cancellation of the quadratic's discriminant for origins far from the ball.
     """
+    if (sphere is None) == (bbox_min is None or bbox_max is None):
+        raise ValueError("segments.clip_ray(): give exactly one region of interest: bbox_min and bbox_max, or sphere")
     Float = type(o[0] + d[0])
+    if sphere is None:
+        t_lo, t_hi = _clip_box(o, d, tmax, bbox_min, bbox_max, Float)
+    else:
+        t_lo, t_hi = _clip_sphere(o, d, tmax, sphere, Float)
+    moving = (d[0] != 0.0) | (d[1] != 0.0) | (d[2] != 0.0)
+    valid = active & moving & (t_lo <= t_hi) & dr.isfinite(t_hi)
+    return t_lo, t_hi, valid
+
+
+def _clip_box(o, d, tmax, bbox_min, bbox_max, Float):
     inf = float("inf")
     t_lo, t_hi = Float(0.0), Float(tmax)
     for k in range(3):
@@ -116,9 +140,22 @@ def clip_ray(o, d, tmax, bbox_min, bbox_max, active=True):
         near = dr.select(parallel, dr.select(inside, -inf, inf), dr.minimum(ta, tb))
         far = dr.select(parallel, dr.select(inside, inf, -inf), dr.maximum(ta, tb))
         t_lo, t_hi = dr.maximum(t_lo, near), dr.minimum(t_hi, far)
-    moving = (d[0] != 0.0) | (d[1] != 0.0) | (d[2] != 0.0)
-    valid = active & moving & (t_lo <= t_hi) & dr.isfinite(t_hi)
-    return t_lo, t_hi, valid
+    return t_lo, t_hi
+
+
+def _clip_sphere(o, d, tmax, sphere, Float):
+    q = [o[k] - float(sphere.center[k]) for k in range(3)]
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    t_mid = -(q[0] * d[0] + q[1] * d[1] + q[2] * d[2]) / dd
+    # Closest approach to the centre, then the half chord from the right triangle there.
+    p = [dr.fma(t_mid, d[k], q[k]) for k in range(3)]
+    h2 = float(sphere.radius) ** 2 - (p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+    half = dr.sqrt(dr.maximum(h2, 0.0) / dd)
+    # A miss (h2 < 0) and d == 0 (dd == 0: NaN) give an empty extent.
+    miss = ~(h2 >= 0.0)
+    t_lo = dr.select(miss, float("inf"), dr.maximum(Float(0.0), t_mid - half))
+    t_hi = dr.select(miss, -float("inf"), dr.minimum(Float(tmax), t_mid + half))
+    return t_lo, t_hi
 
 
 def _single(extent, method):

@@ -17,22 +17,9 @@ DEFAULT_SEGMENT_LENGTH = 1.0
 #: Default maximum number of segments per ray for ``segments="uniform"`` (the paper's 10).
 DEFAULT_MAX_SEGMENTS = 10
 
-#: Polynomial bases a ray can be fitted in.
-BASES = ("monomial", "bernstein", "lagrange", "chebyshev")
-
-#: ``basis`` values accepted by the shape: the fitted bases plus ``direct`` (march f itself).
-BASIS_CHOICES = BASES + ("direct",)
-
-#: Segmenting schemes (``adaptive`` refits where a certificate fails: only with
-#: ``root_finder="isolate"``).
-SEGMENT_MODES = ("single", "uniform", "adaptive")
-
-#: Root finders (``isolate``: certified Bernstein isolation, needs ``basis="bernstein"``).
-ROOT_FINDERS = ("march", "isolate")
-
 # --- shape.py (SHAPE) ---------------------------------------------------------------------
 
-#: Below this |n·r̂| (unit normal vs. unit radial direction from the box centre) the uv tangents
+#: Below this |n·r̂| (unit normal vs. unit radial direction from the region centre) the uv tangents
 #: of the spherical parameterisation are projected orthogonally onto the tangent plane instead of
 #: radially (the radial projection divides by n·r̂).
 SHAPE_RADIAL_TANGENT_EPS = 1e-3

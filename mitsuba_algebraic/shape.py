@@ -1,4 +1,4 @@
-"""The Mitsuba shape plugin ``algebraic``: the zero set of a polynomial f(x, y, z) inside a box.
+"""The Mitsuba shape plugin ``algebraic``: the zero set of a polynomial f(x, y, z) in a box or ball.
 
 On Mitsuba 3.9.1 ``mi.Shape`` cannot be subclassed from Python, but ``mi.Mesh`` can. The shape
 is therefore a mesh holding a single zero-area triangle (so Mitsuba's own ray tracing never
@@ -13,7 +13,9 @@ import mitsuba as mi
 import numpy as np
 
 from . import intersect
+from . import methods
 from . import presets
+from . import segments
 from . import settings
 from . import surface as surface_module
 
@@ -22,8 +24,8 @@ VARIANT = mi.variant()
 
 #: Scalar (non-object) parameters the plugin reads; anything else that is not a nested BSDF
 #: or medium is rejected.
-PARAMETERS = ("equation", "surface", "surface_degree", "bbox_min", "bbox_max", "basis", "segments",
-              "segment_length", "max_segments", "step", "root_finder", "to_world", "flip_normals")
+PARAMETERS = ("equation", "surface", "surface_degree", "bbox_min", "bbox_max", "clip_center", "clip_radius",
+              "method") + methods.PARAMETERS + ("to_world", "flip_normals")
 
 _FLOAT_TYPES = (mi.Properties.Type.Float, mi.Properties.Type.Integer)
 
@@ -57,14 +59,25 @@ def _to_scalar_transform(transform):
 
 
 class AlgebraicShape(mi.Mesh):
-    r"""Algebraic surface ``algebraic``: the zero set f(x, y, z) = 0 of a polynomial inside a box.
+    r"""Algebraic surface ``algebraic``: the zero set f(x, y, z) = 0 of a polynomial in a region.
 
     Rays are transformed to object space (``to_world`` inverse, without renormalising the direction,
-    so ray distances are unchanged), clipped to the box ``[bbox_min, bbox_max]`` and the first root
-    of f along the ray is found by the method of the paper "Real-time rendering of algebraic
-    surfaces": f restricted to the ray (or to each of its segments) is interpolated at
-    Chebyshev–Lobatto nodes by a univariate polynomial of the surface's degree in the chosen basis,
-    which is then ray-marched for its first sign change (``basis="direct"`` marches f itself).
+    so ray distances are unchanged), clipped to the region of interest (the box
+    ``[bbox_min, bbox_max]`` or the ball of ``clip_radius`` about ``clip_center``) and the first
+    root of f along the ray is found. By default by certified isolation
+    (``root_finder="isolate"``, :mod:`mitsuba_algebraic.isolate`: f is interpolated in the
+    Bernstein form with rigorous error bounds and subdivided until the first root is isolated;
+    adaptive segments). The paper's methods ("Real-time rendering of algebraic surfaces") are
+    selected with ``basis``: f restricted to the ray (or to each of its segments) is interpolated at
+    Chebyshev–Lobatto nodes by a univariate polynomial of the surface's degree in that basis, which
+    is then ray-marched for its first sign change (``basis="direct"`` marches f itself).
+
+    Which method parameters apply (:mod:`mitsuba_algebraic.methods`; any other is refused, naming
+    the root finders it belongs to): ``root_finder="isolate"``: ``segments``, ``segment_length``,
+    ``max_segments`` (``basis`` may only be ``bernstein``); ``root_finder="march"`` with a fitted
+    basis: ``basis``, ``segments``, ``segment_length``, ``max_segments``, ``step``;
+    ``basis="direct"``: ``step``. Without ``root_finder`` the march is chosen when ``basis`` or
+    ``step`` is given, else the isolator. ``method`` gives the same choice as one string.
 
     .. list-table::
        :header-rows: 1
@@ -84,29 +97,48 @@ class AlgebraicShape(mi.Mesh):
          - Degree of presets whose degree is configurable (e.g. ``chmutov``); only with ``surface``.
        * - ``bbox_min``, ``bbox_max``
          - point
-         - Region of interest in object space. Presets give defaults; required with ``equation``.
-           Must satisfy ``bbox_min < bbox_max`` in every coordinate.
-       * - ``basis``
-         - string
-         - ``monomial``, ``bernstein``, ``lagrange``, ``chebyshev`` (default) or ``direct``
-           (march f itself, the paper's reference).
-       * - ``segments``
-         - string
-         - How the clipped ray is split before fitting: ``single``, ``uniform`` (default) or
-           ``adaptive`` (only with ``root_finder="isolate"``: refit where a certificate fails).
-       * - ``segment_length``
+         - Region of interest in object space, a box. Presets give defaults; required with
+           ``equation`` unless ``clip_radius`` is given. Must satisfy ``bbox_min < bbox_max`` in
+           every coordinate.
+       * - ``clip_radius``
          - float
-         - Length of a ``uniform`` segment in object-space units (default 1.0, the paper's), > 0.
-       * - ``max_segments``
-         - integer
-         - Largest number of ``uniform`` segments per ray (default 10, the paper's), ≥ 1.
-       * - ``step``
-         - float
-         - March step along the ray in object-space units (default 0.005, the paper's), > 0.
+         - Region of interest, a ball of this radius (> 0) instead of the box (a preset's default
+           box is then unused); SURFER-style round cuts. Not together with ``bbox_min``/``bbox_max``.
+       * - ``clip_center``
+         - point
+         - Centre of the ball (default 0, 0, 0); only with ``clip_radius``.
        * - ``root_finder``
          - string
-         - ``march`` (default, the paper's fixed-step march) or ``isolate`` (certified first-root
-           isolation by Bernstein subdivision; needs ``basis="bernstein"``).
+         - ``isolate`` (the default: certified first-root isolation by Bernstein subdivision) or
+           ``march`` (the paper's fixed-step march; the default when ``basis`` or ``step`` is given).
+       * - ``segments``
+         - string
+         - How the clipped ray is split: with ``isolate`` ``adaptive`` (default: one fit, refit
+           where a certificate fails), ``single`` or ``uniform``; with ``march`` ``single`` or
+           ``uniform`` (default). Not with ``basis="direct"``.
+       * - ``segment_length``
+         - float
+         - Length of a ``uniform`` segment in object-space units (default 1.0, the paper's), > 0;
+           ``isolate`` or ``march``, not with ``segments="adaptive"``.
+       * - ``max_segments``
+         - integer
+         - Largest number of ``uniform`` segments per ray (default 10, the paper's), ≥ 1; as
+           ``segment_length``.
+       * - ``basis``
+         - string
+         - ``march`` only: ``monomial``, ``bernstein``, ``lagrange``, ``chebyshev`` (default) or
+           ``direct`` (march f itself, the paper's reference). With ``isolate`` only ``bernstein``
+           (implied).
+       * - ``step``
+         - float
+         - March step along the ray in object-space units (default 0.005, the paper's), > 0;
+           ``march`` only.
+       * - ``method``
+         - string
+         - The method as one string instead of the parameters above,
+           ``HEAD[/SEGMENTS][/KEY=VALUE...]`` (the ``compare`` command's specs), e.g. ``isolate``,
+           ``chebyshev/uniform``, ``monomial/single``, ``direct/step=0.002``; scenes forward it
+           from one ``<default>``.
        * - ``to_world``
          - transform
          - Object-to-world transform (default: identity).
@@ -121,7 +153,7 @@ class AlgebraicShape(mi.Mesh):
     ``f < 0`` to the outside ``f > 0`` (for ``x^2 + y^2 + z^2 - 1`` outward, as Mitsuba's ``sphere``),
     which is what dielectrics use to tell inside from outside; ``flip_normals`` reverses it. At
     singular points (``∇f = 0``) the normal faces the incoming ray. ``uv`` is the spherical
-    parameterisation of the object-space point about the box centre (u: azimuth around z, v: polar
+    parameterisation of the object-space point about the region's centre (u: azimuth around z, v: polar
     angle from +z, both in [0, 1]); ``dp_du``/``dp_dv`` are the matching tangents on the surface.
 
     Example (Python dict)::
@@ -131,8 +163,7 @@ class AlgebraicShape(mi.Mesh):
         import mitsuba_algebraic
         shape = mi.load_dict({
             "type": "algebraic",
-            "surface": "barth_sextic",
-            "basis": "chebyshev", "segments": "uniform",
+            "surface": "barth_sextic",  # its default box; the certified isolator by default
             "to_world": mi.ScalarTransform4f().rotate([1, 0, 0], -90),
             "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.7, 0.5, 0.3]}},
         })
@@ -140,11 +171,11 @@ class AlgebraicShape(mi.Mesh):
     Example (XML)::
 
         <shape type="algebraic">
-            <string name="equation" value="x^2 + y^2 + z^2 - 1"/>
-            <point name="bbox_min" value="-1.1, -1.1, -1.1"/>
-            <point name="bbox_max" value="1.1, 1.1, 1.1"/>
-            <string name="basis" value="chebyshev"/>
-            <bsdf type="dielectric"/>
+            <string name="equation" value="x^2 + y^2 - z^2 - 0.1"/>
+            <float name="clip_radius" value="1.5"/>            <!-- a ball about the origin -->
+            <string name="basis" value="chebyshev"/>           <!-- the paper's march -->
+            <string name="segments" value="uniform"/>
+            <bsdf type="diffuse"/>
         </shape>
     """
 
@@ -154,7 +185,7 @@ class AlgebraicShape(mi.Mesh):
         mi.Mesh.__init__(self, name, 3, 1, props)
         self.surface = self._read_surface(props)
         self.preset = props.get("surface") if "surface" in props else None
-        self.bbox_min, self.bbox_max = self._read_box(props, self.surface)
+        self.bbox_min, self.bbox_max, self.clip_sphere = self._read_region(props, self.surface)
         self.method = self._read_method(props)
         self.flip_normals = bool(_typed(props, "flip_normals", (mi.Properties.Type.Bool,), False, "a boolean"))
         to_world = _typed(props, "to_world", (mi.Properties.Type.Transform,), None, "a transform")
@@ -194,10 +225,19 @@ class AlgebraicShape(mi.Mesh):
         for key in ("segment_length", "step"):
             if key in args:
                 args[key] = float(args[key])
+        spec = _typed(props, "method", string, None, "a string")
+        if spec is not None:
+            if args:
+                raise ValueError(f"algebraic shape: give the method either as 'method' ({spec!r}) or as the "
+                                 f"parameters {', '.join(methods.PARAMETERS)}, not both (got {', '.join(args)})")
+            try:
+                return methods.parse(spec)
+            except ValueError as error:
+                raise ValueError(f"algebraic shape: parameter 'method': {error}") from error
         try:
-            # Method validates choices (bases, registered segment schemes and root finders) and ranges,
-            # and holds the defaults (settings.DEFAULT_*).
-            return intersect.Method(**args)
+            # The option types validate choices (the registries' names) and ranges, and hold the
+            # defaults (settings.DEFAULT_*); no method parameter gives the certified isolator.
+            return methods.method_from(**args)
         except (TypeError, ValueError) as error:
             raise type(error)(f"algebraic shape: {str(error).removeprefix('Method: ')}") from error
 
@@ -227,13 +267,33 @@ class AlgebraicShape(mi.Mesh):
             raise ValueError(f"algebraic shape: parameter '{what}': {error}") from error
 
     @staticmethod
+    def _read_region(props, surface):
+        """``(bbox_min, bbox_max, None)`` for a box, ``(None, None, segments.Sphere)`` for a ball."""
+        radius = _typed(props, "clip_radius", _FLOAT_TYPES, None, "a float")
+        center = _point(props, "clip_center")
+        if radius is None:
+            if center is not None:
+                raise ValueError("algebraic shape: parameter 'clip_center' needs 'clip_radius' (the spherical "
+                                 "region of interest)")
+            return AlgebraicShape._read_box(props, surface) + (None,)
+        given = [key for key in ("bbox_min", "bbox_max") if key in props]
+        if given:
+            raise ValueError(f"algebraic shape: give the region of interest either as a box ('bbox_min', "
+                             f"'bbox_max') or as a sphere ('clip_radius', 'clip_center'), not both (got "
+                             f"{', '.join(given)} and 'clip_radius')")
+        radius = float(radius)
+        if not (math.isfinite(radius) and radius > 0):
+            raise ValueError(f"algebraic shape: parameter 'clip_radius' must be a positive finite float, got {radius}")
+        return None, None, segments.Sphere(center if center is not None else (0.0, 0.0, 0.0), radius)
+
+    @staticmethod
     def _read_box(props, surface):
         lo, hi = _point(props, "bbox_min"), _point(props, "bbox_max")
         default = surface.bbox
         for key, value in (("bbox_min", lo), ("bbox_max", hi)):
             if value is None and default is None:
                 raise ValueError(f"algebraic shape: parameter '{key}' is required with an 'equation' "
-                                 "(the region of interest in object space)")
+                                 "(the region of interest in object space), unless 'clip_radius' gives a sphere")
         lo = lo if lo is not None else tuple(float(c) for c in default[0])
         hi = hi if hi is not None else tuple(float(c) for c in default[1])
         if not all(a < b for a, b in zip(lo, hi)):
@@ -246,7 +306,8 @@ class AlgebraicShape(mi.Mesh):
         """Cache the world-to-object transform and the world box; span the placeholder triangle over it."""
         self._to_object = self.to_world.inverse()
         matrix = np.array(self.to_world.matrix, dtype=np.float64).reshape(4, 4)
-        corners = np.array(np.meshgrid(*zip(self.bbox_min, self.bbox_max), indexing="ij")).reshape(3, -1)
+        lo, hi = self.region_box()
+        corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(3, -1)
         world = matrix[:3, :3] @ corners + matrix[:3, 3:]
         lo, hi = world.min(axis=1).tolist(), world.max(axis=1).tolist()
         # Cached: bbox() is called inside the integrators' symbolic loops, where reductions are not allowed.
@@ -268,8 +329,21 @@ class AlgebraicShape(mi.Mesh):
         super().parameters_changed(list(keys))
 
     def bbox(self):
-        """World-space bounding box of the shape's box under ``to_world`` (an ``mi.BoundingBox3f``)."""
+        """World-space bounding box of the shape's region under ``to_world`` (an ``mi.BoundingBox3f``)."""
         return self._world_bbox
+
+    def region_box(self):
+        """Object-space box ``(lo, hi)`` that holds the region of interest (the box, or the sphere's)."""
+        if self.clip_sphere is None:
+            return self.bbox_min, self.bbox_max
+        c, r = self.clip_sphere
+        return tuple(x - r for x in c), tuple(x + r for x in c)
+
+    def region_center(self):
+        """Object-space centre of the region of interest (the uv parameterisation's centre)."""
+        if self.clip_sphere is not None:
+            return tuple(self.clip_sphere.center)
+        return tuple((a + b) / 2 for a, b in zip(self.bbox_min, self.bbox_max))
 
     # ------------------------------------------------------------------ ray queries
     def _intersect(self, ray, active):
@@ -278,7 +352,7 @@ class AlgebraicShape(mi.Mesh):
         o = self._to_object @ ray.o
         d = self._to_object @ ray.d
         t, hit = intersect.intersect(self.surface, self.method, o, d, ray.maxt, self.bbox_min, self.bbox_max,
-                                     active)
+                                     active, sphere=self.clip_sphere)
         hit = hit & active & (t <= ray.maxt)
         return dr.select(hit, t, dr.inf), hit
 
@@ -288,7 +362,7 @@ class AlgebraicShape(mi.Mesh):
         Parameters
         ----------
         ray : mi.Ray3f
-            World-space rays; hits are searched in ``(0, ray.maxt]`` inside the box.
+            World-space rays; hits are searched in ``(0, ray.maxt]`` inside the region of interest.
         prim_index : int
             Ignored (the shape has one primitive); kept for Mitsuba's Python-shape signature.
         active : mi.Bool
@@ -339,8 +413,8 @@ class AlgebraicShape(mi.Mesh):
         if self.flip_normals:
             n = -n
 
-        # Spherical parameterisation about the box centre (object space).
-        centre = mi.Point3f(*[(a + b) / 2 for a, b in zip(self.bbox_min, self.bbox_max)])
+        # Spherical parameterisation about the region's centre (object space).
+        centre = mi.Point3f(*self.region_center())
         q = po - centre
         r = dr.norm(q)
         r_xy = dr.norm(mi.Point2f(q.x, q.y))
@@ -391,15 +465,16 @@ class AlgebraicShape(mi.Mesh):
     def to_string(self):
         s = self.surface
         source = f'surface = "{self.preset}"' if self.preset else f'equation = "{s.equation}"'
-        m = self.method
+        region = (f"bbox_min = {list(self.bbox_min)}, bbox_max = {list(self.bbox_max)}" if self.clip_sphere is None
+                  else f"clip_center = {list(self.clip_sphere.center)}, clip_radius = {self.clip_sphere.radius}")
+        method = ", ".join(f"{k} = {v}" for k, v in self.method.parameters().items())
         lines = [
             f"AlgebraicShape[",
             f"  id = \"{self.id()}\",",
             f"  {source},",
             f"  degree = {s.degree},",
-            f"  bbox_min = {list(self.bbox_min)}, bbox_max = {list(self.bbox_max)},",
-            f"  basis = {m.basis}, segments = {m.segments}, segment_length = {m.segment_length}, "
-            f"max_segments = {m.max_segments}, step = {m.step}, root_finder = {m.root_finder},",
+            f"  {region},",
+            f"  {method},",
             f"  flip_normals = {self.flip_normals},",
             "  to_world = " + str(self.to_world).replace("\n", "\n  ") + ",",
             "  bsdf = " + str(self.bsdf()).replace("\n", "\n  "),

@@ -3,16 +3,14 @@
      clipped to its default box [-2, 2]^3) standing on a floor, lit by an area light and a sky-like
      constant environment, path traced with algebraic_path.
      Render:  mitsuba-algebraic render scenes/barth.xml -o barth.exr
-     Every <default> can be overridden with -D name=value, e.g. -D basis=monomial -D segments=single,
-     or the certified isolator: -D basis=bernstein -D segments=adaptive -D root_finder=isolate. -->
+     Every <default> can be overridden with -D name=value. The method (default: the certified
+     isolator with adaptive segments) is one spec string, e.g. the paper's march:
+     -D method=chebyshev/uniform, -D method=monomial/single, -D method=direct/step=0.002. -->
 <scene version="3.0.0">
     <default name="spp" value="16"/>
     <default name="resx" value="320"/>
     <default name="resy" value="240"/>
-    <default name="basis" value="chebyshev"/>
-    <default name="segments" value="uniform"/>
-    <default name="step" value="0.005"/>
-    <default name="root_finder" value="march"/>
+    <default name="method" value="isolate"/>
     <default name="max_depth" value="6"/>
 
     <integrator type="algebraic_path">
@@ -36,10 +34,7 @@
 
     <shape type="algebraic" id="barth">
         <string name="surface" value="barth_sextic"/>
-        <string name="basis" value="$basis"/>
-        <string name="segments" value="$segments"/>
-        <float name="step" value="$step"/>
-        <string name="root_finder" value="$root_finder"/>
+        <string name="method" value="$method"/>
         <bsdf type="twosided">
             <bsdf type="diffuse">
                 <rgb name="reflectance" value="0.75, 0.42, 0.16"/>

@@ -1,20 +1,17 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- The paper's Figure 1 view: the whole Barth sextic (preset "barth_sextic", box [-2, 2]^3) under
      direct illumination, for re-rendering the same view with different methods, e.g.
-       mitsuba-algebraic render scenes/figure1.xml -o direct.exr   -D basis=direct
-       mitsuba-algebraic render scenes/figure1.xml -o mono.exr     -D basis=monomial -D segments=single
+       mitsuba-algebraic render scenes/figure1.xml -o direct.exr   -D method=direct
+       mitsuba-algebraic render scenes/figure1.xml -o mono.exr     -D method=monomial/single
+       mitsuba-algebraic render scenes/figure1.xml -o cheb.exr     -D method=chebyshev/uniform/step=0.01
+     (-D method takes a spec HEAD[/SEGMENTS][/KEY=VALUE...], see the README; default: isolate.)
      (Figure 1: left direct ray marching, right one monomial fit per ray.) Low-noise lighting:
      a directional key light (no sampling noise) plus a dim constant ambient; max_depth 2. -->
 <scene version="3.0.0">
     <default name="spp" value="16"/>
     <default name="resx" value="400"/>
     <default name="resy" value="400"/>
-    <default name="basis" value="chebyshev"/>
-    <default name="segments" value="uniform"/>
-    <default name="segment_length" value="1.0"/>
-    <default name="max_segments" value="10"/>
-    <default name="step" value="0.005"/>
-    <default name="root_finder" value="march"/>
+    <default name="method" value="isolate"/>
     <default name="max_depth" value="2"/>
 
     <integrator type="algebraic_path">
@@ -37,12 +34,7 @@
 
     <shape type="algebraic" id="barth">
         <string name="surface" value="barth_sextic"/>
-        <string name="basis" value="$basis"/>
-        <string name="segments" value="$segments"/>
-        <float name="segment_length" value="$segment_length"/>
-        <integer name="max_segments" value="$max_segments"/>
-        <float name="step" value="$step"/>
-        <string name="root_finder" value="$root_finder"/>
+        <string name="method" value="$method"/>
         <bsdf type="twosided">
             <bsdf type="diffuse">
                 <rgb name="reflectance" value="0.8, 0.5, 0.2"/>

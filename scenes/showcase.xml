@@ -8,8 +8,7 @@
     <default name="spp" value="32"/>
     <default name="resx" value="400"/>
     <default name="resy" value="260"/>
-    <default name="basis" value="chebyshev"/>
-    <default name="segments" value="uniform"/>
+    <default name="method" value="isolate"/>
     <default name="max_depth" value="8"/>
 
     <integrator type="algebraic_path">
@@ -36,8 +35,7 @@
         <string name="equation" value="x^4 + y^4 + z^4 - 1"/>
         <point name="bbox_min" value="-1.05, -1.05, -1.05"/>
         <point name="bbox_max" value="1.05, 1.05, 1.05"/>
-        <string name="basis" value="$basis"/>
-        <string name="segments" value="$segments"/>
+        <string name="method" value="$method"/>
         <transform name="to_world">
             <rotate y="1" angle="30"/>
             <scale value="0.6"/>
@@ -51,8 +49,7 @@
     <!-- Degree 4: rough gold ring torus lying on the floor (preset axis z turned to y). -->
     <shape type="algebraic" id="torus">
         <string name="surface" value="torus"/>
-        <string name="basis" value="$basis"/>
-        <string name="segments" value="$segments"/>
+        <string name="method" value="$method"/>
         <transform name="to_world">
             <rotate x="1" angle="-90"/>
             <scale value="0.75"/>
@@ -67,8 +64,7 @@
     <!-- Degree 3: the Clebsch diagonal cubic, open (clipped to its box), two-sided diffuse. -->
     <shape type="algebraic" id="clebsch">
         <string name="surface" value="clebsch_cubic"/>
-        <string name="basis" value="$basis"/>
-        <string name="segments" value="$segments"/>
+        <string name="method" value="$method"/>
         <transform name="to_world">
             <rotate y="1" angle="20"/>
             <scale value="0.55"/>

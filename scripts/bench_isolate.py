@@ -122,6 +122,7 @@ def main():
 
     mi.set_variant(args.variant)
     from mitsuba_algebraic import intersect, isolate, mesh_peer, presets, reference, segments, settings
+    from mitsuba_algebraic import methods as options
 
     width, height = (1920, 1080) if args.full else (480, 270)
     surface = presets.get(args.surface)
@@ -131,12 +132,12 @@ def main():
     length_scale = dr.norm(d)
     dr.eval(t_near, t_far, valid, length_scale)
 
-    methods = [("direct", intersect.Method(basis="direct"))]
-    for b in settings.BASES:
+    methods = [("direct", options.Direct())]
+    for b in options.March.accepted_bases():
         for seg in ("single", "uniform"):
-            methods.append((f"march {b}/{seg}", intersect.Method(basis=b, segments=seg)))
+            methods.append((f"march {b}/{seg}", options.March(basis=b, segments=seg)))
     for seg in ("adaptive", "uniform", "single"):
-        methods.append((f"isolate {seg}", intersect.Method(basis="bernstein", segments=seg, root_finder="isolate")))
+        methods.append((f"isolate {seg}", options.Isolate(segments=seg)))
     # The other sample precision (settings.ISOLATE_SAMPLE_PRECISION), by isolate.first_hit.
     other = next(p for p in ("float64", "float32") if p != settings.ISOLATE_SAMPLE_PRECISION)
     methods.append((f"isolate adaptive {other}", ("adaptive", other)))

@@ -102,7 +102,7 @@ def main(argv=None):
     import drjit as dr
     import mitsuba as mi
     mi.set_variant(args.variant)
-    from mitsuba_algebraic import intersect, presets, reference, settings
+    from mitsuba_algebraic import intersect, methods, presets, reference, settings
 
     step = settings.DEFAULT_STEP if args.step is None else args.step
     n = 2000 if args.quick else args.rays
@@ -120,20 +120,15 @@ def main(argv=None):
           f"{hit_ref.sum()} hits ({thin.sum()} on sheets thinner than the step) in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr, flush=True)
 
-    # Every valid (basis, segments, root finder) combination: finders accept only some bases/modes.
-    configs = []
-    for finder in settings.ROOT_FINDERS:
-        for basis in settings.BASES:
-            for seg in settings.SEGMENT_MODES:
-                try:
-                    configs.append(intersect.Method(basis=basis, segments=seg, root_finder=finder, step=step))
-                except ValueError:
-                    pass
-    configs.append(intersect.Method(basis="direct", segments="single", step=step))
+    # Every (basis, segments) combination of the paper's march, the isolator's schemes, the direct march.
+    configs = [methods.March(basis=basis, segments=seg, step=step)
+               for basis in methods.March.accepted_bases() for seg in methods.March.accepted_segments()]
+    configs += [methods.Isolate(segments=seg) for seg in ("single", "uniform", "adaptive")]
+    configs.append(methods.Direct(step=step))
     rows = []
     for i, method in enumerate(configs, 1):
         basis, finder = method.basis, method.root_finder
-        seg = "-" if basis == "direct" else method.segments
+        seg = method.parameters().get("segments", "-")
         t0 = time.perf_counter()
         t, hit = engine_intersect(mi, dr, intersect, surface, method, o, d, bbox)
         row = {"surface": args.surface, "basis": basis, "segments": seg, "root_finder": finder, "step": step, "rays": n,

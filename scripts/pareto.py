@@ -1,10 +1,10 @@
 """Speed vs accuracy: every intersection method, and a marching-cubes mesh, against the float64 reference.
 
 For each surface (a fixed view of it) this renders the primary-ray first hits of every method
-the engine accepts -- basis x segments x root finder from ``settings.BASIS_CHOICES``,
-``settings.SEGMENT_MODES`` (plus any registered segmenting scheme) and ``settings.ROOT_FINDERS``,
-with march steps {0.005, 0.01, 0.02, 0.05} for the ``march`` finder (other finders do not march:
-they run at ``settings.DEFAULT_STEP`` only); combinations ``intersect.Method`` rejects are skipped --
+the engine accepts -- for every option type of ``mitsuba_algebraic.methods`` (the paper's march
+with a fitted basis, the direct march, the certified isolator, and any registered one) its bases x
+its segmenting schemes (``methods.option_types()`` and each type's ``accepted_bases()`` /
+``accepted_segments()``), with march steps {0.005, 0.01, 0.02, 0.05} where it marches --
 and measures
 
 - time per frame: ``intersect.intersect`` on all pixel rays plus ``dr.eval`` / ``dr.sync_thread``
@@ -111,33 +111,28 @@ def view_rays(eye, target, fov, width, height):
 
 
 def methods(steps):
-    """Every ``intersect.Method`` the engine accepts over the settings' choices (data-driven)."""
-    from mitsuba_algebraic import intersect, segments, settings
+    """Every option type's combinations of names (``mitsuba_algebraic.methods``' listings, data-driven):
+    its bases x its segmenting schemes, x ``steps`` where it marches."""
+    from mitsuba_algebraic import methods as options
 
-    common = tuple(dict.fromkeys(settings.SEGMENT_MODES + segments.names()))
     out = []
-    for finder in settings.ROOT_FINDERS:
-        # a ray finder may bring segmenting schemes only it understands (e.g. ``adaptive``)
-        entry = getattr(intersect, "_ROOT_FINDERS", {}).get(finder)
-        modes = tuple(dict.fromkeys(common + tuple(getattr(entry, "segment_modes", ()))))
-        for basis in settings.BASIS_CHOICES:
-            # direct marches f itself: the segmenting scheme is irrelevant, take one
-            for seg in modes[:1] if basis == "direct" else modes:
-                for step in steps if finder == "march" else (settings.DEFAULT_STEP,):
-                    try:
-                        out.append(intersect.Method(basis=basis, segments=seg, step=step, root_finder=finder))
-                    except ValueError:
-                        continue
+    for cls in options.option_types():
+        names = cls.parameter_names()
+        for basis in cls.accepted_bases():
+            for seg in cls.accepted_segments() or (None,):
+                for step in steps if "step" in names else (None,):
+                    kwargs = {"root_finder": cls.root_finder, "basis": basis, "segments": seg, "step": step}
+                    out.append(options.method_from(**{k: v for k, v in kwargs.items() if v is not None}))
     return out
 
 
 def label(method):
-    """Short method label, e.g. ``chebyshev/uniform h=0.005`` or ``bernstein/adaptive/isolate``."""
+    """Short method label, e.g. ``chebyshev/uniform h=0.005`` or ``isolate/adaptive``."""
     if method.basis == "direct":
         return f"direct h={method.step:g}"
     if method.root_finder == "march":
         return f"{method.basis}/{method.segments} h={method.step:g}"
-    return f"{method.basis}/{method.segments}/{method.root_finder}"
+    return f"{method.root_finder}/{method.segments}"
 
 
 def errors(ref, o, d, t, hit, normals, shape):
@@ -395,8 +390,10 @@ def sweep_surface(entry, method_list, resolutions, width, height, reps, hardware
         first = time.perf_counter() - t0
         t, hit = np.array(t, dtype=np.float64), np.array(hit, dtype=bool)
         normals = reference.reference_normals(surface, o + np.where(hit, t, 0.0)[:, None] * d)
+        params = method.parameters()
         row = dict(base, kind="algebraic", label=label(method), spec=method_label(method), basis=method.basis,
-                   segments=method.segments, root_finder=method.root_finder, step=method.step, first_ms=1e3 * first)
+                   segments=params.get("segments", "-"), root_finder=method.root_finder,
+                   step=params.get("step", float("nan")), first_ms=1e3 * first)
         row.update(errors(ref, o, d, t, hit, normals, (height, width)))
         rows.append(row)
         frames.append(frame)

@@ -14,7 +14,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import compare, intersect, settings
+from mitsuba_algebraic import compare, methods, settings
 
 SCENE = """<scene version="3.0.0">
     <default name="step" value="0.005"/>
@@ -47,14 +47,18 @@ def sphere_scene(tmp_path, variant):
 
 # ---------------------------------------------------------------------- grammar
 @pytest.mark.parametrize("spec, expected", [
-    ("chebyshev/uniform", intersect.Method(basis="chebyshev", segments="uniform")),
-    ("monomial/single", intersect.Method(basis="monomial", segments="single")),
-    ("direct", intersect.Method(basis="direct")),
-    ("bernstein/single/step=0.01", intersect.Method(basis="bernstein", segments="single", step=0.01)),
+    # a spec that starts with a basis is the paper's march, as before the isolator became the default
+    ("chebyshev/uniform", methods.March(basis="chebyshev", segments="uniform")),
+    ("monomial/single", methods.March(basis="monomial", segments="single")),
+    ("direct", methods.Direct()),
+    ("bernstein/single/step=0.01", methods.March(basis="bernstein", segments="single", step=0.01)),
     (" lagrange / uniform / max_segments=4 / segment_length=0.5 ",
-     intersect.Method(basis="lagrange", segments="uniform", max_segments=4, segment_length=0.5)),
-    ("direct/step=2e-3", intersect.Method(basis="direct", step=0.002)),
-    ("chebyshev", intersect.Method(basis="chebyshev")),
+     methods.March(basis="lagrange", segments="uniform", max_segments=4, segment_length=0.5)),
+    ("direct/step=2e-3", methods.Direct(step=0.002)),
+    ("chebyshev", methods.March(basis="chebyshev")),
+    ("isolate", methods.Isolate()),
+    ("isolate/single", methods.Isolate(segments="single")),
+    ("bernstein/adaptive/root_finder=isolate", methods.Isolate()),
 ])
 def test_parse_method_accepts_grammar(spec, expected):
     method = compare.parse_method(spec)
@@ -75,6 +79,9 @@ def test_parse_method_accepts_grammar(spec, expected):
     ("chebyshev/single/step=0.1/step=0.2", ["step", "twice"]),
     ("chebyshev/single/root_finder=nope", ["root_finder", "march"]),
     ("direct/uniform", ["direct", "segments"]),
+    ("isolate/step=0.01", ["step", "isolate", "march"]),
+    ("chebyshev/adaptive", ["adaptive", "isolate"]),
+    ("chebyshev/uniform/root_finder=isolate", ["basis", "isolate", "bernstein"]),
     ("chebyshev//single", ["empty"]),
     ("", ["basis", "monomial"]),
     ("step=0.1", ["basis", "chebyshev"]),

@@ -135,9 +135,9 @@ def algebraic_sphere(bsdf, to_world=None, **method):
 
 DIFFUSE = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.3, 0.2]}}
 
-#: The shape's intersection methods the render tests run: the default march and the certified
-#: isolator (float64 samples inside the render's kernels).
-METHODS = {"march": {}, "isolate": {"basis": "bernstein", "segments": "adaptive", "root_finder": "isolate"}}
+#: The shape's intersection methods the render tests run: the paper's march (chosen explicitly) and
+#: the default, the certified isolator (float64 samples inside the render's kernels).
+METHODS = {"march": {"basis": "chebyshev", "segments": "uniform"}, "isolate": {}}
 
 
 # --------------------------------------------------------------------------- parameters

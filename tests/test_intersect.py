@@ -1,11 +1,14 @@
-"""intersect.intersect / intersect.Method: first hits on a sphere and a torus against float64
-closed-form / numpy roots, for every basis x segment mode and ``direct``; Method validation."""
+"""intersect.intersect: first hits on a sphere and a torus against float64 closed-form / numpy
+roots, for every basis x segment mode of the paper's march and ``direct``; registered option types."""
+import dataclasses
+from typing import ClassVar
+
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import intersect, settings
+from mitsuba_algebraic import basis as basis_module, intersect, methods, settings
 from mitsuba_algebraic.surface import Surface
 
 TOL_T = 1e-4  # the issue's accuracy target on t
@@ -23,7 +26,12 @@ NOISE_FACTOR = 32.0
 R_MAJOR, R_MINOR = 1.0, 0.4
 SPHERE_BOX = ((-1.5, -1.5, -1.5), (1.5, 1.5, 1.5))
 TORUS_BOX = ((-1.5, -1.5, -0.5), (1.5, 1.5, 0.5))
-METHODS = [("direct", "single")] + [(b, s) for b in settings.BASES for s in ("single", "uniform")]
+METHODS = [("direct", None)] + [(b, s) for b in basis_module.names() for s in ("single", "uniform")]
+
+
+def paper_method(basis, segments=None):
+    """The paper's march (a fitted basis) or its direct march, chosen explicitly."""
+    return methods.Direct() if basis == "direct" else methods.March(basis=basis, segments=segments or "uniform")
 
 
 def sphere_poly(o, d):
@@ -177,7 +185,7 @@ def test_reference_keeps_most_rays_of_every_kind(scene):
 
 @pytest.mark.parametrize("basis,mode", METHODS)
 def test_first_hit_matches_float64_roots(scene, basis, mode):
-    method = intersect.Method(basis=basis, segments=mode)
+    method = paper_method(basis, mode)
     t, hit = intersect.intersect(scene["surface"], method, mi.Vector3f(scene["o"]), mi.Vector3f(scene["d"]),
                                  mi.Float(np.inf), *scene["box"])
     t, hit = t.numpy(), hit.numpy()
@@ -189,22 +197,23 @@ def test_first_hit_matches_float64_roots(scene, basis, mode):
     assert np.max(np.abs(t[both] - t_ref[both])) <= TOL_T
 
 
-@pytest.mark.parametrize("basis", settings.BASES)
+@pytest.mark.parametrize("basis", basis_module.names())
 def test_roots_on_segment_boundaries_are_not_lost(variant, basis):
     """Roots within +-1e-6 of the boundary t = 1 between two unit segments (where two fits meet)."""
     sphere = Surface.from_equation("x^2 + y^2 + z^2 - 0.25")
     eps = np.linspace(-1e-6, 1e-6, 2001)
     o = mi.Vector3f(mi.Float(-1.5 + eps), 0.0, 0.0)
-    t, hit = intersect.intersect(sphere, intersect.Method(basis=basis), o, mi.Vector3f(1.0, 0.0, 0.0),
+    t, hit = intersect.intersect(sphere, methods.March(basis=basis), o, mi.Vector3f(1.0, 0.0, 0.0),
                                  np.inf, (-2.0,) * 3, (2.0,) * 3)
     assert hit.numpy().all()
     assert np.max(np.abs(t.numpy() - (1.0 - np.float32(-1.5 + eps) - 1.5))) <= 1e-5
 
 
-def test_tmax_clips_and_inactive_lanes_miss(variant):
+@pytest.mark.parametrize("method", [methods.March(), methods.Direct(), methods.Isolate()], ids=methods.label)
+def test_tmax_clips_and_inactive_lanes_miss(variant, method):
     sphere = Surface.from_equation("x^2 + y^2 + z^2 - 1")
     o, d = mi.Vector3f([-3, -3, -3], [0, 0, 0], [0, 0, 0]), mi.Vector3f(1, 0, 0)
-    t, hit = intersect.intersect(sphere, intersect.Method(), o, d, mi.Float(1.5, 2.5, 5.0), *SPHERE_BOX,
+    t, hit = intersect.intersect(sphere, method, o, d, mi.Float(1.5, 2.5, 5.0), *SPHERE_BOX,
                                  mi.Bool(True, True, False))
     assert hit.numpy().tolist() == [False, True, False]
     assert abs(t.numpy()[1] - 2.0) < 1e-5
@@ -215,7 +224,7 @@ def test_intersect_inside_an_outer_symbolic_loop(variant, basis):
     """The integrator calls intersect once per bounce inside a dr.while_loop (llvm_ad_rgb)."""
     assert mi.Float is dr.llvm.ad.Float
     sphere = Surface.from_equation("x^2 + y^2 + z^2 - 1")
-    method = intersect.Method(basis=basis)
+    method = paper_method(basis)
     y = np.linspace(-0.9, 0.9, 257)
     o0 = mi.Vector3f(-3.0, mi.Float(y), 0.0)
     d = mi.Vector3f(1.0, 0.0, 0.0)
@@ -233,72 +242,55 @@ def test_intersect_inside_an_outer_symbolic_loop(variant, basis):
     assert np.max(np.abs(total.numpy() - expected)) < TOL_T
 
 
-@pytest.mark.parametrize("kwargs,exc,words", [
-    (dict(basis="hermite"), ValueError, ["basis", "chebyshev", "direct"]),
-    (dict(segments="octree"), ValueError, ["segments", "uniform", "single"]),
-    (dict(root_finder="newton"), ValueError, ["root_finder", "march"]),
-    (dict(segment_length=0.0), ValueError, ["segment_length"]),
-    (dict(segment_length=float("nan")), ValueError, ["segment_length"]),
-    (dict(step=-0.005), ValueError, ["step"]),
-    (dict(step=float("inf")), ValueError, ["step"]),
-    (dict(max_segments=0), ValueError, ["max_segments"]),
-    (dict(basis=3), TypeError, ["basis"]),
-    (dict(step="0.005"), TypeError, ["step"]),
-    (dict(segment_length=True), TypeError, ["segment_length"]),
-    (dict(max_segments=2.0), TypeError, ["max_segments"]),
-])
-def test_method_rejects_bad_fields_naming_them(kwargs, exc, words):
-    with pytest.raises(exc) as info:
-        intersect.Method(**kwargs)
-    for word in words:
-        assert word in str(info.value)
-
-
-def test_method_defaults_are_the_papers():
-    m = intersect.Method()
-    assert (m.basis, m.segments, m.segment_length, m.max_segments, m.step, m.root_finder) == \
-        ("chebyshev", "uniform", 1.0, 10, 0.005, "march")
-    with pytest.raises(AttributeError):
-        m.step = 0.1  # frozen
-
-
-def test_method_accepts_numpy_numbers_as_python_types():
-    m = intersect.Method(segment_length=np.float32(0.5), max_segments=np.int64(4), step=1)
-    assert (m.segment_length, m.max_segments, m.step) == (0.5, 4, 1.0)
-    assert type(m.max_segments) is int and type(m.step) is float
-
-
-def test_registered_finders_plug_in(variant):
-    """A segment finder runs inside the engine's segment loop; a ray finder gets the clipped
-    extent and may bring its own segments modes."""
+def test_registered_option_types_plug_in(variant):
+    """A segment type runs inside the engine's segment loop; a ray type gets the clipped extent
+    and may bring its own segments modes; method_from finds both by root_finder."""
     sphere = Surface.from_equation("x^2 + y^2 + z^2 - 1")
     o, d = mi.Vector3f(-3.0, 0.0, 0.0), mi.Vector3f(2.0, 0.0, 0.0)
     calls = []
 
-    def ray_finder(surface, method, o, d, t_near, t_far, active):
-        calls.append(method.segments)
-        return t_near, active
+    @dataclasses.dataclass(frozen=True)
+    class SegmentTest(methods.March):
+        root_finder: ClassVar[str] = "test_segment"
+        describe: ClassVar[str] = "root_finder='test_segment'"
 
-    intersect.register_root_finder("test_segment", segment=intersect._march_segment)
-    intersect.register_root_finder("test_ray", ray=ray_finder, segment_modes=("test_mode",))
+    @dataclasses.dataclass(frozen=True)
+    class RayTest(methods.Method):
+        root_finder: ClassVar[str] = "test_ray"
+        describe: ClassVar[str] = "root_finder='test_ray'"
+        basis: ClassVar[str] = "none"
+        segments: str = "test_mode"
+
+        @classmethod
+        def accepted_bases(cls):
+            return ("none",)
+
+        def ray_root(self, surface, o, d, t_near, t_far, active):
+            calls.append(self.segments)
+            return t_near, active
+
+    methods.register(SegmentTest)
+    methods.register(RayTest)
     try:
-        t, hit = intersect.intersect(sphere, intersect.Method(root_finder="test_segment"), o, d, np.inf, *SPHERE_BOX)
+        assert methods.root_finders()[-2:] == ("test_segment", "test_ray")
+        m = methods.method_from(root_finder="test_segment", basis="monomial")
+        assert type(m) is SegmentTest
+        t, hit = intersect.intersect(sphere, m, o, d, np.inf, *SPHERE_BOX)
         assert hit.numpy()[0] and abs(t.numpy()[0] - 1.0) < 1e-5
-        t, hit = intersect.intersect(sphere, intersect.Method(root_finder="test_ray", segments="test_mode"),
-                                     o, d, np.inf, *SPHERE_BOX)
+        t, hit = intersect.intersect(sphere, methods.method_from(root_finder="test_ray"), o, d, np.inf, *SPHERE_BOX)
         assert calls == ["test_mode"] and abs(t.numpy()[0] - 0.75) < 1e-6  # the box's t_near
-        with pytest.raises(ValueError, match="test_mode"):
-            intersect.Method(segments="test_mode")  # only with its finder
-        with pytest.raises(ValueError, match="root_finder"):
-            intersect.Method(basis="direct", root_finder="test_ray")
+        with pytest.raises(ValueError, match="step.*test_ray"):
+            methods.method_from(root_finder="test_ray", step=0.1)
     finally:
-        intersect._ROOT_FINDERS.pop("test_segment")
-        intersect._ROOT_FINDERS.pop("test_ray")
+        methods.unregister(SegmentTest)
+        methods.unregister(RayTest)
+    assert "test_ray" not in methods.root_finders()
     with pytest.raises(TypeError):
-        intersect.register_root_finder("both", segment=ray_finder, ray=ray_finder)
+        methods.register(int)
 
 
-def test_intersect_rejects_non_method(variant):
+def test_intersect_refuses_a_flat_dict_as_method(variant):
     sphere = Surface.from_equation("x^2 + y^2 + z^2 - 1")
-    with pytest.raises(TypeError, match="Method"):
-        intersect.intersect(sphere, "chebyshev", mi.Vector3f(0, 0, 0), mi.Vector3f(1, 0, 0), 1.0, *SPHERE_BOX)
+    with pytest.raises(TypeError, match="methods.Method"):
+        intersect.intersect(sphere, {"basis": "chebyshev"}, mi.Vector3f(-3, 0, 0), mi.Vector3f(1, 0, 0), np.inf,
+                            *SPHERE_BOX)

@@ -364,13 +364,13 @@ def test_other_error_bound_modes_never_lose_a_hit(error_bound):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_intersect_dispatches_to_the_isolator(mode):
-    from mitsuba_algebraic import intersect
+    from mitsuba_algebraic import intersect, methods
     surface = presets.get("sphere")
     origin, direction = _random_rays(surface.bbox, 1000, np.random.default_rng(8))
     origin = origin.astype(np.float32).astype(np.float64)
     direction = (2.5 * direction).astype(np.float32).astype(np.float64)  # not unit length
     tmax = np.where(np.arange(1000) % 4 == 0, 0.5, np.inf)  # some rays end before the sphere
-    method = intersect.Method(basis="bernstein", segments=mode, root_finder="isolate")
+    method = methods.Isolate(segments=mode)
     o, d = _vector(origin), _vector(direction)
     t, hit = intersect.intersect(surface, method, o, d, mi.Float(tmax), *surface.bbox)
     t, hit = t.numpy(), hit.numpy()
@@ -388,14 +388,15 @@ def test_intersect_dispatches_to_the_isolator(mode):
 
 
 def test_adaptive_segments_need_the_isolator():
-    from mitsuba_algebraic import intersect
-    with pytest.raises(ValueError, match="segments"):
-        intersect.Method(basis="bernstein", segments="adaptive", root_finder="march")
+    from mitsuba_algebraic import methods
+    with pytest.raises(ValueError, match="segments.*isolate"):
+        methods.method_from(basis="bernstein", segments="adaptive", root_finder="march")
 
 
-def test_isolator_needs_the_bernstein_basis():
-    from mitsuba_algebraic import intersect
+def test_isolator_takes_only_the_bernstein_basis():
+    from mitsuba_algebraic import methods
+    assert methods.method_from(root_finder="isolate") == methods.method_from(root_finder="isolate", basis="bernstein")
     with pytest.raises(ValueError, match="basis"):
-        intersect.Method(basis="chebyshev", root_finder="isolate")
+        methods.method_from(basis="chebyshev", root_finder="isolate")
     with pytest.raises(ValueError, match="basis"):
-        intersect.Method(basis="direct", root_finder="isolate")
+        methods.method_from(basis="direct", root_finder="isolate")

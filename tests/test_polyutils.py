@@ -7,7 +7,7 @@ import pytest
 from mitsuba_algebraic import basis, monomial, polyutils, settings
 
 
-@pytest.fixture(params=settings.BASES)
+@pytest.fixture(params=basis.names())
 def fitted_basis(request):
     return basis.get(request.param, 5)
 

@@ -127,6 +127,44 @@ def test_clip_to_box_handles_axis_parallel_rays_and_inside_origins():
     assert t_far[0] == 2.0
 
 
+def test_clip_to_sphere_matches_the_quadratic_formula():
+    rng = np.random.default_rng(4)
+    o = rng.uniform(-4, 4, (3000, 3))
+    d = rng.uniform(-1.5, 1.5, (3000, 3)) - o
+    d[::7] *= 3.0  # not unit length
+    centre, radius = np.array([0.5, -0.25, 0.1]), 1.7
+    t_near, t_far, valid = reference.clip_to_sphere(o, d, np.inf, centre, radius)
+    q = o - centre
+    a, b, c = np.sum(d * d, axis=1), np.sum(q * d, axis=1), np.sum(q * q, axis=1) - radius ** 2
+    disc = b * b - a * c
+    r0 = np.maximum((-b - np.sqrt(np.maximum(disc, 0))) / a, 0.0)
+    r1 = (-b + np.sqrt(np.maximum(disc, 0))) / a
+    expected = (disc >= 0) & (r0 <= r1)
+    assert expected.sum() > 1000 and (~expected).sum() > 100
+    np.testing.assert_array_equal(valid, expected)
+    np.testing.assert_allclose(t_near[valid], r0[valid], atol=1e-12)
+    np.testing.assert_allclose(t_far[valid], r1[valid], atol=1e-12)
+    _, t_far2, _ = reference.clip_to_sphere(o, d, 0.5, centre, radius)
+    assert np.all(t_far2[valid] <= 0.5)
+
+
+def test_plane_clipped_to_a_sphere_is_a_disc():
+    """f = z in the ball of radius 1 about the origin: the first hit is the plane exactly where the
+    ray crosses it within |(x, y)| < 1, else none."""
+    plane = NumpySurface(lambda x, y, z: z, lambda x, y, z: (0 * x, 0 * y, 0 * z + 1), 1)
+    rng = np.random.default_rng(6)
+    xy = rng.uniform(-1.6, 1.6, (3000, 2))
+    o = np.column_stack([xy + rng.uniform(-0.3, 0.3, (3000, 2)), np.full(3000, 2.5)])
+    d = np.column_stack([xy, np.zeros(3000)]) - o
+    t, hit = reference.reference_intersect(plane, o, d, sphere=((0.0, 0.0, 0.0), 1.0))
+    inside = np.linalg.norm(xy, axis=1) < 1.0
+    assert inside.sum() > 500 and (~inside).sum() > 500
+    np.testing.assert_array_equal(hit, inside)
+    np.testing.assert_allclose(t[hit], 1.0, atol=1e-12)  # o + 1 * d = (xy, 0)
+    with pytest.raises(ValueError, match="not both"):
+        reference.reference_intersect(plane, o, d, np.inf, *BOX, sphere=((0.0, 0.0, 0.0), 1.0))
+
+
 def test_sphere_first_hits_match_closed_form():
     """Random rays (a quarter starting inside the box, some inside the sphere): hit/miss
     equals the sign of the discriminant and t equals the smallest root >= 0 to 1e-12

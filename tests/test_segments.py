@@ -1,11 +1,11 @@
-"""segments: slab clipping against a float64 reference and explicit cases; the single/uniform
-segmenting schemes; the planner registry."""
+"""segments: slab clipping against a float64 reference and explicit cases; sphere clipping against
+the closed-form ray/sphere intersection; the single/uniform segmenting schemes; the planner registry."""
 import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import intersect, segments
+from mitsuba_algebraic import methods, segments
 
 BOX = ((-1.0, -2.0, -0.5), (1.0, 2.0, 0.5))
 
@@ -69,8 +69,61 @@ def test_clip_invalid_cases(variant):
     assert valid.tolist() == [False, False, False, True]
 
 
+def sphere_closed_form(o, d, centre, radius, tmax):
+    """[t_near, t_far] of |o + t d - c| <= r in float64 by the quadratic formula, clipped to [0, tmax]."""
+    q = o - np.asarray(centre)[:, None]
+    a, b, c = (d * d).sum(0), (q * d).sum(0), (q * q).sum(0) - radius ** 2
+    disc = b * b - a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    t0, t1 = np.maximum((-b - root) / a, 0.0), np.minimum((-b + root) / a, tmax)
+    return t0, t1, (disc >= 0) & (t0 <= t1)
+
+
+def test_sphere_clip_matches_the_closed_form(variant):
+    rng = np.random.default_rng(3)
+    n = 5000
+    centre, radius = (0.3, -0.2, 0.5), 1.3
+    o = rng.uniform(-4, 4, (3, n))
+    o[:, :50] *= 50.0  # far origins: the half-chord form keeps float32 accuracy there
+    d = rng.normal(size=(3, n)) * rng.uniform(0.2, 3.0, n)  # not unit length
+    target = rng.uniform(-1.5, 1.5, (3, n)) + np.array(centre)[:, None]
+    d[:, :2500] = target[:, :2500] - o[:, :2500]  # half of the rays aim at the ball
+    tmax = np.where(np.arange(n) % 5 == 0, 2.0, np.inf)
+    o, d = o.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64)
+    sphere = segments.Sphere(centre, radius)
+    t0, t1, valid = segments.clip_ray(mi.Vector3f(o), mi.Vector3f(d), mi.Float(tmax), None, None, True,
+                                      sphere=sphere)
+    t0, t1, valid = t0.numpy(), t1.numpy(), valid.numpy()
+    r0, r1, rvalid = sphere_closed_form(o, d, centre, radius, tmax)
+    # Near-tangent rays (|half chord| under 1e-3 of the radius) may go either way in float32.
+    q = o - np.array(centre)[:, None]
+    impact = np.linalg.norm(q - ((q * d).sum(0) / (d * d).sum(0)) * d, axis=0)
+    decided = (np.abs(impact - radius) > 1e-3 * radius) & (np.abs(r1 - r0) > 1e-4)
+    assert rvalid.sum() > 1000 and (~rvalid).sum() > 1000
+    assert np.array_equal(valid[decided], rvalid[decided])
+    both = valid & rvalid & decided
+    scale = np.maximum(1.0, np.linalg.norm(q, axis=0) / np.linalg.norm(d, axis=0))  # |t| of the ball
+    assert np.max(np.abs(t0[both] - r0[both]) / scale[both]) < 1e-5
+    assert np.max(np.abs(t1[both] - r1[both]) / scale[both]) < 1e-5
+
+
+def test_sphere_clip_invalid_cases_and_exactly_one_region(variant):
+    sphere = segments.Sphere((0.0, 0.0, 0.0), 1.0)
+    o = mi.Vector3f([-5.0, 0.0, 5.0, 0.0, -5.0], [0.0, 0.0, 0.0, 0.0, 2.0], 0.0)
+    d = mi.Vector3f([1.0, 0.0, 1.0, 1.0, 1.0], 0.0, 0.0)
+    # inactive; zero direction; moving away; origin inside (t_near = 0); passing beside the ball
+    t0, t1, valid = segments.clip_ray(o, d, mi.Float(np.inf), None, None, mi.Bool([False, True, True, True, True]),
+                                      sphere=sphere)
+    assert valid.numpy().tolist() == [False, False, False, True, False]
+    assert t0.numpy()[3] == 0.0 and abs(t1.numpy()[3] - 1.0) < 1e-6
+    with pytest.raises(ValueError, match="exactly one"):
+        segments.clip_ray(o, d, np.inf, *BOX, sphere=sphere)
+    with pytest.raises(ValueError, match="exactly one"):
+        segments.clip_ray(o, d, np.inf, None, None)
+
+
 def plan(mode, t_near, t_far, length_scale=1.0, **kw):
-    method = intersect.Method(segments=mode, **kw)
+    method = methods.March(segments=mode, **kw)
     extent = segments.Extent(None, mi.Float(t_near), mi.Float(t_far), mi.Float(length_scale), mi.Bool(True))
     p = segments.plan(mode, extent, method)
     count = p.count.numpy()

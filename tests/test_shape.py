@@ -8,7 +8,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import settings
+from mitsuba_algebraic import methods, reference
 
 from _rays import random_rays
 
@@ -53,16 +53,17 @@ def np3(v):
     return np.array(v, dtype=np.float64)
 
 
-@pytest.fixture(params=settings.BASIS_CHOICES)
-def basis(request):
-    return request.param
+@pytest.fixture(params=methods.basis_choices() + ("default",))
+def method(request):
+    """Shape parameters of every paper basis (the march; ``direct``) and of the default (isolator)."""
+    return {} if request.param == "default" else {"basis": request.param}
 
 
 # ----------------------------------------------------------------------------- loading
 def test_loads_from_dict_with_equation():
     shape = load_shape(**sphere_dict(), bsdf={"type": "dielectric"})
     assert shape.surface.degree == 2
-    assert shape.method.basis == "chebyshev" and shape.method.segments == "uniform"
+    assert shape.method == methods.Isolate()  # no method parameters: the certified isolator, adaptive
     assert shape.bbox_min == (-1.1, -1.1, -1.1) and shape.bbox_max == (1.1, 1.1, 1.1)
     assert "dielectric" in shape.bsdf().class_name().lower()
 
@@ -113,6 +114,95 @@ def test_loads_from_xml_with_all_parameters():
     assert "conductor" in shape.bsdf().class_name().lower()
 
 
+def test_isolate_alone_is_valid_and_paper_methods_keep_their_parameters():
+    assert load_shape(**sphere_dict(root_finder="isolate")).method == methods.Isolate()
+    assert load_shape(**sphere_dict(root_finder="isolate", basis="bernstein", segments="uniform",
+                                    max_segments=4)).method == methods.Isolate(segments="uniform", max_segments=4)
+    assert load_shape(**sphere_dict(basis="direct", step=0.002)).method == methods.Direct(step=0.002)
+    assert load_shape(**sphere_dict(basis="bernstein")).method == methods.March(basis="bernstein")
+
+
+def test_method_string_selects_the_same_methods_as_the_flat_parameters():
+    for spec, flat in (("isolate", {}), ("monomial/single/step=0.01", dict(basis="monomial", segments="single",
+                                                                            step=0.01)),
+                       ("direct", dict(basis="direct")), ("isolate/uniform", dict(segments="uniform"))):
+        assert load_shape(**sphere_dict(method=spec)).method == load_shape(**sphere_dict(**flat)).method
+
+
+# ----------------------------------------------------------------------------- sphere region
+def test_sphere_region_replaces_the_preset_box_and_sets_bbox_and_uv_centre():
+    T = mi.ScalarTransform4f
+    shape = load_shape(surface="barth_sextic", clip_center=[0.5, 0, 0], clip_radius=1.5,
+                       to_world=T().translate([0, 0, 2]))
+    assert shape.bbox_min is None and shape.bbox_max is None
+    assert tuple(shape.clip_sphere.center) == (0.5, 0.0, 0.0) and shape.clip_sphere.radius == 1.5
+    assert np.allclose(np3(shape.bbox().min).ravel(), [-1.0, -1.5, 0.5])
+    assert np.allclose(np3(shape.bbox().max).ravel(), [2.0, 1.5, 3.5])
+    assert shape.region_center() == (0.5, 0.0, 0.0)
+
+
+def test_sphere_region_from_xml_without_a_box():
+    scene = mi.load_string("""
+        <scene version="3.0.0">
+            <shape type="algebraic">
+                <string name="equation" value="x^2 + y^2 + z^2 - 1"/>
+                <float name="clip_radius" value="2"/>
+            </shape>
+        </scene>""")
+    shape = scene.shapes()[0]
+    assert tuple(shape.clip_sphere.center) == (0.0, 0.0, 0.0) and shape.clip_sphere.radius == 2.0
+    assert "clip_radius = 2.0" in str(shape) and "root_finder = isolate" in str(shape)
+
+
+def test_plane_clipped_to_a_sphere_is_a_disc(method):
+    """z = 0 clipped to the ball of radius 1 about (0.2, -0.1, 0.3): hits exactly where the ray's
+    crossing of z = 0 lies inside the ball's circle of radius sqrt(1 - 0.3^2) about (0.2, -0.1)."""
+    centre, radius = np.array([0.2, -0.1, 0.3]), 1.0
+    shape = load_shape(equation="z", clip_center=centre.tolist(), clip_radius=radius, **method)
+    rng = np.random.default_rng(11)
+    n = 4000
+    xy = rng.uniform(-1.5, 1.5, size=(n, 2))  # where the ray crosses z = 0
+    o = np.column_stack([xy + rng.uniform(-0.5, 0.5, size=(n, 2)), np.full(n, 3.0)])
+    d = np.column_stack([xy, np.zeros(n)]) - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o, d = o.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64)
+    rays = mi.Ray3f(mi.Point3f(*o.T), mi.Vector3f(*d.T))
+    pi = shape.ray_intersect_preliminary(rays)
+    hit, t = np.array(pi.is_valid()), np.array(pi.t)
+    t_plane = -o[:, 2] / d[:, 2]
+    p = o + t_plane[:, None] * d
+    rim = np.sqrt(radius ** 2 - centre[2] ** 2)
+    dist = np.linalg.norm(p[:, :2] - centre[:2], axis=1)
+    inside = dist < rim
+    clear = np.abs(dist - rim) > 1e-4  # float32 rays: the rim itself is ill-conditioned
+    assert inside.sum() > n // 4 and (~inside).sum() > n // 4
+    assert np.array_equal(hit[clear], inside[clear])
+    assert np.max(np.abs(t[hit & clear] - t_plane[hit & clear])) < T_TOL
+
+
+def test_sphere_clipped_shape_hits_where_the_float64_reference_does():
+    """Clebsch cubic (extends to infinity) clipped to a ball: every ray well away from the ball's
+    boundary and from grazing the surface agrees with reference.reference_intersect(sphere=...)."""
+    from mitsuba_algebraic import presets
+    from mitsuba_algebraic.segments import Sphere
+    surface = presets.get("clebsch_cubic")
+    ball = Sphere((0.1, 0.0, -0.1), 1.2)
+    shape = load_shape(surface="clebsch_cubic", clip_center=list(ball.center), clip_radius=ball.radius)
+    rays = random_rays(3000, seed=5)
+    o, d = np3(rays.o).T, np3(rays.d).T
+    pi = shape.ray_intersect_preliminary(rays)
+    hit, t = np.array(pi.is_valid()), np.array(pi.t)
+    t_ref, hit_ref = reference.reference_intersect(surface, o, d, sphere=ball)
+    assert hit_ref.sum() > 300
+    # Exclude hits within 1e-3 of the ball's surface (the cut's rim, where the clip decides).
+    p = o + np.where(hit_ref, t_ref, 0.0)[:, None] * d
+    near_rim = np.abs(np.linalg.norm(p - np.array(ball.center), axis=1) - ball.radius) < 1e-3
+    ok = ~(hit_ref & near_rim)
+    assert np.mean(hit[ok] == hit_ref[ok]) > 0.999
+    both = hit & hit_ref & ok
+    assert np.median(np.abs(t[both] - t_ref[both])) < 1e-5
+
+
 # ----------------------------------------------------------------------------- bad parameters
 BAD = [
     (dict(equation=SPHERE, surface="sphere", **BOX), ["equation", "surface"]),
@@ -120,6 +210,17 @@ BAD = [
     (sphere_dict(basis="legendre"), ["basis", "chebyshev", "direct"]),
     (sphere_dict(segments="adaptive_foo"), ["segments", "uniform"]),
     (sphere_dict(root_finder="newton_foo"), ["root_finder", "march"]),
+    (sphere_dict(root_finder="isolate", basis="chebyshev"), ["basis", "isolate", "bernstein"]),
+    (sphere_dict(root_finder="isolate", step=0.01), ["step", "isolate", "march"]),
+    (sphere_dict(basis="direct", segments="uniform"), ["segments", "direct"]),
+    (sphere_dict(method="chebyshev/uniform", step=0.01), ["method", "step", "not both"]),
+    (sphere_dict(method="chebyshev/adaptive"), ["method", "adaptive", "isolate"]),
+    (sphere_dict(method=3), ["method", "string"]),
+    (sphere_dict(clip_radius=1.0), ["bbox_min", "clip_radius", "not both"]),
+    (dict(equation=SPHERE, clip_radius=-1.0), ["clip_radius"]),
+    (dict(equation=SPHERE, clip_radius=0.0), ["clip_radius"]),
+    (dict(equation=SPHERE, clip_center=[0, 0, 0]), ["clip_center", "clip_radius"]),
+    (dict(equation=SPHERE, clip_radius="big"), ["clip_radius", "float"]),
     (dict(surface="no_such_surface"), ["surface", "barth_sextic"]),
     (dict(surface="barth_sextic", surface_degree=4), ["surface_degree"]),
     (sphere_dict(surface_degree=4), ["surface_degree"]),
@@ -131,10 +232,10 @@ BAD = [
     (dict(equation=SPHERE, bbox_min=[-1, 0, -1], bbox_max=[1, 0, 1]), ["bbox_min", "bbox_max"]),
     (sphere_dict(step=0.0), ["step"]),
     (sphere_dict(step=-0.01), ["step"]),
-    (sphere_dict(segment_length=0.0), ["segment_length"]),
-    (sphere_dict(max_segments=0), ["max_segments"]),
+    (sphere_dict(segments="uniform", segment_length=0.0), ["segment_length"]),
+    (sphere_dict(basis="chebyshev", max_segments=0), ["max_segments"]),
     (sphere_dict(step="fine"), ["step"]),
-    (sphere_dict(max_segments=2.5), ["max_segments"]),
+    (sphere_dict(basis="chebyshev", max_segments=2.5), ["max_segments"]),
     (sphere_dict(colour="red"), ["colour", "accepted"]),
     (sphere_dict(emitter={"type": "area"}), ["emitter", "not supported"]),
 ]
@@ -186,8 +287,8 @@ def compare_with_native_sphere(alg, native, rays, centre=(0, 0, 0), radius=1.0):
     return dt.max(), dn.max(), si, ref, both
 
 
-def test_matches_native_sphere(basis):
-    scene, alg, _ = scene_with(sphere_dict(basis=basis))
+def test_matches_native_sphere(method):
+    scene, alg, _ = scene_with(sphere_dict(**method))
     dt, dn, si, ref, both = compare_with_native_sphere(alg, {"type": "sphere"}, random_rays(1000))
     assert dt < T_TOL and dn < N_TOL
     # Same uv parameterisation, tangents and hence shading frame as the native sphere.

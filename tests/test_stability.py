@@ -18,7 +18,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import intersect, isolate, presets, reference, segments, settings
+from mitsuba_algebraic import basis as basis_module
+from mitsuba_algebraic import intersect, isolate, methods, presets, reference, segments, settings
 from mitsuba_algebraic.surface import Surface
 
 STEP = settings.DEFAULT_STEP
@@ -34,10 +35,11 @@ def _f32(a):
 
 
 def _method(basis, segments="uniform", step=STEP):
-    return intersect.Method(basis=basis, segments=segments, step=step)
+    """The paper's march in ``basis`` (``direct``: the direct march; ``segments`` then unused)."""
+    return methods.Direct(step=step) if basis == "direct" else methods.March(basis=basis, segments=segments, step=step)
 
 
-ALL = [(b, s) for b in settings.BASES for s in ("single", "uniform")] + [("direct", "single")]
+ALL = [(b, s) for b in basis_module.names() for s in ("single", "uniform")] + [("direct", "single")]
 
 
 def _engine(surface, method, o, d, bbox=None):
@@ -95,7 +97,7 @@ def barth_closeup():
     return s, o, d, t_ref, hit_ref
 
 
-@pytest.mark.parametrize("basis", settings.BASES)
+@pytest.mark.parametrize("basis", basis_module.names())
 def test_single_segment_fit_loses_accuracy_on_barth_closeup_where_uniform_segments_hold(barth_closeup, basis):
     """Single-segment fits are less accurate than unit-length multi-segment fits, in every basis.
 
@@ -124,9 +126,9 @@ def test_monomial_single_segment_is_the_noisy_one_on_barth_closeup(barth_closeup
     >= 10x every other basis' single-segment median (measured 80-200x).
     """
     s, o, d, t_ref, hit_ref = barth_closeup
-    med = {b: np.median(_abs_dt(*_engine(s, _method(b, "single"), o, d), t_ref, hit_ref)) for b in settings.BASES}
+    med = {b: np.median(_abs_dt(*_engine(s, _method(b, "single"), o, d), t_ref, hit_ref)) for b in basis_module.names()}
     assert med["monomial"] >= 1e-5, med
-    for b in settings.BASES:
+    for b in basis_module.names():
         if b != "monomial":
             assert med["monomial"] >= 10 * med[b], med
 
@@ -181,7 +183,7 @@ def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_
     near_direct = median(base, o0, d0, t0_ref, h0_ref, "direct", "single")
     far_direct = median(far, o1, d1, t1_ref, h1_ref, "direct", "single")
     assert far_direct >= 30 * near_direct, (near_direct, far_direct)
-    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s) for b in settings.BASES for s in ("single", "uniform")}
+    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s) for b in basis_module.names() for s in ("single", "uniform")}
     for key, value in far_fit.items():
         assert far_direct / 3 <= value <= 3 * far_direct, (key, value, far_direct)
     for seg in ("single", "uniform"):
@@ -271,7 +273,7 @@ def test_high_degree_single_segment_fits_fail_where_uniform_segments_and_direct_
     """
     s, o, d, t_ref, hit_ref = high_degree
     wrong = {(b, g): np.mean(_wrong(*_engine(s, _method(b, g), o, d), t_ref, hit_ref)) for b, g in ALL}
-    for b in settings.BASES:
+    for b in basis_module.names():
         assert wrong[b, "single"] >= 0.01, (s.name, b, wrong)
         assert wrong[b, "uniform"] <= 0.0025, (s.name, b, wrong)
     assert wrong["direct", "single"] <= 0.0025, wrong
@@ -283,7 +285,7 @@ def _isolate_methods():
     out = {}
     for seg in ("single", "uniform", "adaptive"):
         try:
-            out[seg] = intersect.Method(basis="bernstein", segments=seg, root_finder="isolate")
+            out[seg] = methods.Isolate(segments=seg)
         except ValueError:
             continue
     return out
