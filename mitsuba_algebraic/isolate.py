@@ -33,7 +33,7 @@ Algorithms*, 2nd ed., §3.1, §5.1).
    evaluation plan), one evaluation per sample plus one of ``f_abs`` per segment;
    alternatives: :func:`sample` (float32 point, mean value theorem with the computed gradient,
    five evaluations) or one bound per segment (:func:`segment_error`); see
-   ``settings.ISOLATE_ERROR_BOUND``. The ray is re-based at its box entry first (one float32
+   ``settings.ISOLATE_ERROR_BOUND``. The ray is re-based at its region entry first (one float32
    rounding of the origin), so the coordinates' rounding scales with the region of interest,
    not the camera distance: *the certificate is for the ray from ``fl(o + t_near d)``.*
 2. *Fit*: ``b = M f~`` in the samples' precision; its rounding is at most
@@ -732,7 +732,7 @@ def first_hit(surface, o, d, t_near, t_far, active, segments_mode="adaptive", me
     if max_level is None:
         max_level = settings.ADAPTIVE_MAX_LEVEL if adaptive else 0
     max_depth = settings.ISOLATE_MAX_DEPTH if max_depth is None else int(max_depth)
-    # Re-base the ray at its box entry: the coordinates' rounding then scales with the box, not
+    # Re-base the ray at its region entry: the coordinates' rounding then scales with the region, not
     # with the camera distance (the certificate is for this float32-rebased ray).
     o = [dr.fma(t_near, d[c], o[c]) for c in range(3)]
     g = surface.along_ray(o, d)

@@ -1,8 +1,9 @@
 """Ray clipping to the region of interest, and the segmenting schemes that split a ray's extent.
 
 :func:`clip_ray` intersects a ray with the region of interest (an axis-aligned box, or a ball
-given as a :class:`Sphere`: the round cut of the SURFER galleries) and ``[0, tmax]``. A *segmenting scheme* then splits the clipped extent ``[t_near, t_far]`` into
-segments, on each of which the engine fits one polynomial.
+given as a :class:`Sphere`: the round cut of the SURFER galleries) and ``[0, tmax]``. A
+*segmenting scheme* then splits the clipped extent ``[t_near, t_far]`` into segments, on each of
+which the engine fits one polynomial.
 
 Built-in schemes
 ----------------

@@ -127,12 +127,12 @@ def methods(steps):
 
 
 def label(method):
-    """Short method label, e.g. ``chebyshev/uniform h=0.005`` or ``isolate/adaptive``."""
+    """Short method label, e.g. ``chebyshev/uniform h=0.005`` or ``bernstein/adaptive/isolate``."""
     if method.basis == "direct":
         return f"direct h={method.step:g}"
     if method.root_finder == "march":
         return f"{method.basis}/{method.segments} h={method.step:g}"
-    return f"{method.root_finder}/{method.segments}"
+    return f"{method.basis}/{method.segments}/{method.root_finder}"
 
 
 def errors(ref, o, d, t, hit, normals, shape):

@@ -120,6 +120,33 @@ def test_view_rays_and_transform_match_closed_form(tmp_path, variant):
 
 
 # ---------------------------------------------------------------------- comparison
+def test_a_sphere_clipped_shape_is_compared_inside_its_ball(tmp_path, variant):
+    """The plane z = 0 clipped to the unit ball, seen from above: the reference is the disc of
+    radius 1 (closed form), and the isolator and the direct march agree with it."""
+    path = tmp_path / "disc.xml"
+    path.write_text("""<scene version="3.0.0">
+        <sensor type="perspective">
+            <float name="fov" value="50"/>
+            <transform name="to_world"><lookat origin="0, 0, 3" target="0, 0, 0" up="0, 1, 0"/></transform>
+            <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/></film>
+        </sensor>
+        <shape type="algebraic">
+            <string name="equation" value="z"/>
+            <float name="clip_radius" value="1"/>
+        </shape>
+    </scene>""")
+    view = compare.load_view(path)
+    ref = compare.reference_image(view)
+    o, d = view.o_world, view.d_world
+    p = o + (-o[:, 2] / d[:, 2])[:, None] * d
+    r = np.linalg.norm(p[:, :2], axis=1).reshape(view.shape)
+    clear = np.abs(r - 1.0) > 1e-3
+    assert np.array_equal(ref["hit"][clear], (r < 1.0)[clear]) and 100 < ref["hit"].sum() < r.size - 100
+    result = compare.compare(view, ["isolate", "direct"], reps=0)
+    for row in result.rows:
+        assert row["disagreement_pct"] == 0.0 and row["ssim"] > 0.999
+
+
 def test_direct_march_agrees_with_reference_and_outputs(sphere_scene, tmp_path):
     out = tmp_path / "out"
     result, png, csv_path = compare.run(sphere_scene, ["direct", "chebyshev/single"], out, direct=True, reps=1)

@@ -8,7 +8,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import basis as basis_module, intersect, methods, settings
+from mitsuba_algebraic import basis as basis_module
+from mitsuba_algebraic import intersect, methods, settings
 from mitsuba_algebraic.surface import Surface
 
 TOL_T = 1e-4  # the accuracy target on t
