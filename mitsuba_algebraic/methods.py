@@ -96,8 +96,9 @@ class Method:
     """Base of the option types (frozen dataclasses; see the module docstring).
 
     A subclass sets the class attributes ``root_finder`` (its name) and ``describe`` (how errors
-    name it), implements :meth:`accepted_bases` (the ``basis`` values it takes; the first is
-    implied when none is given) and either ``segment_root`` (a static
+    name it), implements :meth:`accepted_bases` (the ``basis`` values it takes; :func:`method_from`
+    picks the type by them, and without a ``basis`` the first registered type of the root finder)
+    and either ``segment_root`` (a static
     ``segment_root(basis, coeffs, ds, active, g_start) -> (s, found)`` run by
     :func:`mitsuba_algebraic.intersect.intersect` on each fitted segment; the type then has the
     fields ``basis``, ``segments``, ``segment_length``, ``max_segments``, ``step``) or
@@ -110,7 +111,7 @@ class Method:
 
     @classmethod
     def accepted_bases(cls):
-        """``basis`` values of this type (the first is implied when none is given)."""
+        """``basis`` values of this type."""
         raise NotImplementedError
 
     @classmethod

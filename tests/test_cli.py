@@ -83,6 +83,20 @@ def test_shipped_scenes_render(scene, tmp_path, variant):
     assert pixels.shape[:2] == (8, 12) and np.all(np.isfinite(pixels))
 
 
+@pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.xml")))
+def test_shipped_scenes_default_to_the_isolator_and_take_paper_methods_by_spec(scene, variant):
+    from mitsuba_algebraic import methods
+    from mitsuba_algebraic.shape import AlgebraicShape
+
+    def shape_methods(**defines):
+        loaded = mi.load_file(str(SCENES / scene), resx=8, resy=8, **defines)
+        return [s.method for s in loaded.shapes() if isinstance(s, AlgebraicShape)]
+
+    assert shape_methods() and set(shape_methods()) == {methods.Isolate()}
+    assert set(shape_methods(method="monomial/single")) == {methods.March(basis="monomial", segments="single")}
+    assert set(shape_methods(method="direct/step=0.01")) == {methods.Direct(step=0.01)}
+
+
 @pytest.mark.parametrize("args, words", [
     (["--res", "24"], ["--res", "WIDTHxHEIGHT"]),
     (["--res", "0x10"], ["--res"]),
