@@ -172,6 +172,8 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True):
     """
     if not isinstance(method, Method):
         raise TypeError(f"intersect(): method must be an intersect.Method, got {type(method).__name__}")
+    if method.basis == "direct" or method.root_finder == "march":
+        march.check_step(method.step, bbox_min, bbox_max)
     t_near, t_far, valid = segments.clip_ray(o, d, tmax, bbox_min, bbox_max, active)
     Float = type(t_near)
     g = surface.along_ray(o, d)

@@ -37,6 +37,11 @@ ROOT_FINDERS = ("march", "isolate")
 #: radially (the radial projection divides by n·r̂).
 SHAPE_RADIAL_TANGENT_EPS = 1e-3
 
+#: Largest accepted condition number (largest / smallest singular value) of ``to_world``'s linear
+#: part: 2^23 = 1 / float32 epsilon, beyond which the float32 world-to-object transform of a ray
+#: loses every digit along the shortest axis.
+SHAPE_MAX_TRANSFORM_CONDITION = float(1 << 23)
+
 # --- reference.py (EVIDENCE): float64 reference intersector -------------------------
 
 #: Longest piece (object-space units) of the clipped ray extent interpolated by one
@@ -97,6 +102,11 @@ COMPARE_MIN_SIZE = 7
 #: the sign change was found. From a 0.005 bracket, 8 iterations reach float32 resolution on
 #: simple roots (superlinear convergence); the loop stops early on an exact zero.
 REFINE_ITERATIONS = 8
+
+#: Most march steps per ray (``march.march_first_root`` never takes more; ``march.check_step``
+#: refuses a ``step`` below ``box diagonal / MARCH_MAX_STEPS``). 2^20 keeps a worst-case ray
+#: near a second on the CPU (~0.6 ns per step and lane) and every sample index exact in float32.
+MARCH_MAX_STEPS = 1 << 20
 
 #: ``segments="uniform"``: a last segment shorter than this fraction of the segment length
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.

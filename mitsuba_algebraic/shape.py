@@ -13,6 +13,7 @@ import mitsuba as mi
 import numpy as np
 
 from . import intersect
+from . import march
 from . import presets
 from . import settings
 from . import surface as surface_module
@@ -54,6 +55,31 @@ def _to_scalar_transform(transform):
     The inverse is taken from the property (computed in double precision), not re-inverted in float.
     """
     return mi.ScalarTransform4f(mi.ScalarMatrix4f(transform.matrix), mi.ScalarMatrix4f(transform.inverse_transpose))
+
+
+def _check_to_world(matrix):
+    """Raise ``ValueError`` naming ``to_world`` unless the 4x4 ``matrix`` (as the variant holds it)
+    is finite, affine and invertible with a condition number below
+    ``settings.SHAPE_MAX_TRANSFORM_CONDITION``.
+
+    Rays are intersected in object space through the inverse: a singular ``to_world`` (a zero
+    scale) has none (Mitsuba then divides by zero and crashes), a NaN/inf entry hides the shape
+    silently. A surface squashed to zero thickness is refused rather than drawn as nothing.
+    """
+    m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"algebraic shape: parameter 'to_world' must be finite, got {m.tolist()}")
+    if not np.array_equal(m[3], [0.0, 0.0, 0.0, 1.0]):
+        raise ValueError(f"algebraic shape: parameter 'to_world' must be affine (last row 0, 0, 0, 1), "
+                         f"got {m.tolist()}")
+    sv = np.linalg.svd(m[:3, :3], compute_uv=False)
+    limit = settings.SHAPE_MAX_TRANSFORM_CONDITION
+    # The inverse is applied in float32: its entries (1 / smallest singular value) must not overflow.
+    if not (sv[-1] > 0.0 and sv[0] <= limit * sv[-1] and 1.0 / sv[-1] < float(np.finfo(np.float32).max)):
+        raise ValueError(f"algebraic shape: parameter 'to_world' is singular or too ill-conditioned to invert "
+                         f"in float32 (singular values of its linear part {sv.tolist()}; accepted: all > 0 with "
+                         f"largest / smallest <= settings.SHAPE_MAX_TRANSFORM_CONDITION = {limit:g}); "
+                         "a zero scale is not supported, remove the shape instead")
 
 
 class AlgebraicShape(mi.Mesh):
@@ -156,11 +182,17 @@ class AlgebraicShape(mi.Mesh):
         self.preset = props.get("surface") if "surface" in props else None
         self.bbox_min, self.bbox_max = self._read_box(props, self.surface)
         self.method = self._read_method(props)
+        if self.method.basis == "direct" or self.method.root_finder == "march":
+            try:
+                march.check_step(self.method.step, self.bbox_min, self.bbox_max)
+            except ValueError as error:
+                raise ValueError(f"algebraic shape: parameter 'step': {error}") from error
         self.flip_normals = bool(_typed(props, "flip_normals", (mi.Properties.Type.Bool,), False, "a boolean"))
         to_world = _typed(props, "to_world", (mi.Properties.Type.Transform,), None, "a transform")
         self.to_world = mi.Transform4f(_to_scalar_transform(to_world) if to_world is not None
                                        else mi.ScalarTransform4f())
         self._update_transform()
+        self._valid_to_world = mi.Transform4f(self.to_world)
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
@@ -243,7 +275,9 @@ class AlgebraicShape(mi.Mesh):
 
     # ------------------------------------------------------------------ transform
     def _update_transform(self):
-        """Cache the world-to-object transform and the world box; span the placeholder triangle over it."""
+        """Check ``to_world`` (see :func:`_check_to_world`), cache the world-to-object transform and the
+        world box; span the placeholder triangle over it."""
+        _check_to_world(self.to_world.matrix)
         self._to_object = self.to_world.inverse()
         matrix = np.array(self.to_world.matrix, dtype=np.float64).reshape(4, 4)
         corners = np.array(np.meshgrid(*zip(self.bbox_min, self.bbox_max), indexing="ij")).reshape(3, -1)
@@ -264,7 +298,13 @@ class AlgebraicShape(mi.Mesh):
 
     def parameters_changed(self, keys=()):
         if "to_world" in keys:
-            self._update_transform()
+            try:
+                self._update_transform()
+            except ValueError:
+                # Keep the shape renderable with its last valid transform.
+                self.to_world = self._valid_to_world
+                raise
+            self._valid_to_world = mi.Transform4f(self.to_world)
         super().parameters_changed(list(keys))
 
     def bbox(self):
