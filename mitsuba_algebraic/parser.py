@@ -178,7 +178,7 @@ class _Parser:
 
     def fail(self, message, tok=None):
         kind, value, col = tok or self.peek()
-        where = "end of text" if kind == "end" else repr(value)
+        where = "end of text" if kind == "end" else excerpt(value)
         raise ValueError(f"equation: column {col} ({where}): {message}")
 
     # --- polynomial arithmetic ------------------------------------------------------
@@ -408,9 +408,18 @@ def parse(text):
         terms[m] = value
     degree = _degree(terms)
     if degree == 0:
-        raise ValueError(f"equation: {text.strip()[:60]!r} is a constant polynomial (degree 0) after expansion; "
+        raise ValueError(f"equation: {excerpt(text.strip())} is a constant polynomial (degree 0) after expansion; "
                          "its zero set is not a surface")
     return terms
+
+
+def excerpt(text):
+    """``repr`` of ``text`` cut to at most ``settings.ERROR_EXCERPT_CHARS`` characters (with its
+    length when cut), so that an error never repeats a huge input."""
+    limit = settings.ERROR_EXCERPT_CHARS
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
 
 
 def _monomial_name(m):

@@ -205,6 +205,9 @@ MESH_PEER_RSS_POLL = 0.01
 #: Longest accepted equation text, in characters (hostile-input guard).
 PARSER_MAX_LENGTH = 100_000
 
+#: Longest excerpt of a bad input quoted in an error message (characters).
+ERROR_EXCERPT_CHARS = 60
+
 #: Deepest accepted parenthesis nesting; keeps the recursive-descent parser far below Python's
 #: recursion limit (about 5 frames per level).
 PARSER_MAX_NESTING = 64

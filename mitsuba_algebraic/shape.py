@@ -14,6 +14,7 @@ import numpy as np
 
 from . import intersect
 from . import march
+from . import parser
 from . import presets
 from . import settings
 from . import surface as surface_module
@@ -251,7 +252,7 @@ class AlgebraicShape(mi.Mesh):
             try:
                 return surface_module.Surface.from_equation(equation, name=props.id())
             except ValueError as error:
-                raise ValueError(f"algebraic shape: parameter 'equation' ({equation!r}): {error}") from error
+                raise ValueError(f"algebraic shape: parameter 'equation' ({parser.excerpt(equation)}): {error}") from error
         try:
             return presets.get(preset, degree=degree)
         except ValueError as error:
