@@ -142,6 +142,20 @@ def _validate_terms(terms):
     return dict(sorted(clean.items(), key=lambda mc: (-sum(mc[0]), tuple(-e for e in mc[0])))), degree
 
 
+def _normalise(terms):
+    """``(terms * scale, scale)`` with ``scale`` the power of two that puts the largest |coefficient|
+    in [1, 2).
+
+    The zero set, hence the surface, is the same for every nonzero multiple of f; scaling by a power
+    of two is exact. Without it a polynomial such as ``1e19 (x^2 + y^2 + z^2 - 1)`` has a gradient
+    whose squared norm overflows float32 (zero normals), ``1e-19 (...)`` one that underflows, and
+    ``1e37 (x^4 + y^4 + z^4 - 1)`` overflows f itself inside its box.
+    """
+    exponent = math.frexp(max(abs(c) for c in terms.values()))[1] - 1
+    scale = math.ldexp(1.0, -exponent)
+    return {m: math.ldexp(c, -exponent) for m, c in terms.items()}, scale
+
+
 def _validate_bbox(bbox):
     if bbox is None:
         return None
@@ -174,7 +188,10 @@ class Surface:
     Parameters
     ----------
     terms : dict[tuple[int, int, int], float]
-        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped).
+        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped). They are
+        stored and evaluated multiplied by ``scale``, a power of two that puts the largest |c| in
+        [1, 2): the same surface, with f, its gradient and its error bounds in float32 range
+        whatever constant multiplies the polynomial.
     name : str
         Display name.
     bbox : None or ((xmin, ymin, zmin), (xmax, ymax, zmax))
@@ -182,7 +199,9 @@ class Surface:
 
     Attributes
     ----------
-    terms, degree, name, equation (str or None), bbox, multiplications, roundings
+    terms, degree, name, equation (str or None), bbox, multiplications, roundings, scale
+        ``terms`` (what :meth:`evaluate`, :meth:`gradient` and :meth:`to_string` use) are
+        ``scale`` times the given coefficients, exactly (``scale`` is a power of two).
         ``multiplications`` counts the products (fma included) of one ``evaluate``;
         ``roundings`` is the most roundings on any term's path through ``evaluate`` or
         ``gradient`` (the ``K`` of their a-priori error bound ``gamma_K f_abs``).
@@ -200,13 +219,13 @@ class Surface:
     def __init__(self, terms, name="", bbox=None):
         if not isinstance(name, str):
             raise TypeError(f"Surface: name must be a str, got {type(name).__name__}")
-        self.terms, self.degree = _validate_terms(terms)
+        terms, self.degree = _validate_terms(terms)
+        self.terms, self.scale = _normalise(terms)
         self.name = name
         self.equation = None
         self.bbox = _validate_bbox(bbox)
         self._plan = _plan(self.terms)
-        self._grad_plans = tuple(_plan(d) if d else None
-                                 for d in (_derivative(self.terms, a) for a in range(3)))
+        self._grad_plans = tuple(_plan(d) if d else None for d in (_derivative(self.terms, a) for a in range(3)))
         self.multiplications, roundings = _trace(self._plan)
         self.roundings = max([roundings] + [_trace(p)[1] for p in self._grad_plans if p is not None])
 
@@ -254,7 +273,7 @@ class Surface:
         return result if is_dr or np.ndim(result) else np.float64(result)
 
     def evaluate(self, x, y, z):
-        """f(x, y, z) on Dr.Jit arrays (returns the same type) or numpy float64.
+        """f(x, y, z) (normalised: ``scale`` times the given polynomial) on Dr.Jit arrays (returns the same type) or numpy float64.
 
         Parameters
         ----------
@@ -273,7 +292,7 @@ class Surface:
         return self._eval_plan(self._plan, x, y, z)
 
     def gradient(self, x, y, z):
-        """Analytic gradient (df/dx, df/dy, df/dz), same kinds as :meth:`evaluate`.
+        """Analytic gradient (df/dx, df/dy, df/dz) of the normalised f, same kinds as :meth:`evaluate`.
 
         Notes
         -----
@@ -307,7 +326,7 @@ class Surface:
 
     # --- text -----------------------------------------------------------------------
     def to_string(self):
-        """The expanded polynomial as an equation string that :func:`parser.parse` reads
+        """The expanded (normalised) polynomial as an equation string that :func:`parser.parse` reads
         back to exactly the same terms (coefficients printed with ``repr``)."""
         return "".join(_term_string(m, c, n == 0) for n, (m, c) in enumerate(self.terms.items()))
 

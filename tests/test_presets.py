@@ -114,7 +114,7 @@ def test_chmutov_degree_is_configurable(degree):
     assert s.degree == degree and s.name == f"chmutov{degree}"
     # Coefficients of T_d(x) agree with numpy's Chebyshev-to-power conversion.
     ref = np.polynomial.chebyshev.cheb2poly([0] * degree + [1])
-    got = [s.terms.get((i, 0, 0), 0.0) + (0.0 if i else -2 * ref[0]) for i in range(degree + 1)]
+    got = [s.terms.get((i, 0, 0), 0.0) / s.scale + (0.0 if i else -2 * ref[0]) for i in range(degree + 1)]
     np.testing.assert_allclose(got, ref, atol=1e-12)
 
 

@@ -312,7 +312,7 @@ def test_barth_preset_is_equation_1_and_gives_the_same_reference_hits(barth_rays
     o, d, t, hit, _, _ = barth_rays
     surface = presets.get("barth_sextic")
     p = np.random.default_rng(9).uniform(-2, 2, size=(1000, 3))
-    np.testing.assert_allclose(surface.evaluate(*p.T), _barth(*p.T), rtol=1e-12, atol=1e-11)
+    np.testing.assert_allclose(surface.evaluate(*p.T) / surface.scale, _barth(*p.T), rtol=1e-12, atol=1e-11)
     tp, hp = reference.reference_intersect(surface, o, d, np.inf, *BOX)
     np.testing.assert_array_equal(hp, hit)
     np.testing.assert_allclose(tp[hit], t[hit], atol=1e-12)

@@ -124,9 +124,11 @@ def test_constant_partial_derivative_broadcasts(variant):
     s = Surface({(1, 0, 0): 2.0, (0, 2, 0): 1.0})
     gx, gy, gz = s.gradient(np.zeros(4), np.ones(4), 0.0)
     assert gx.shape == gy.shape == gz.shape == (4,)
-    assert np.all(gx == 2.0) and np.all(gy == 2.0) and np.all(gz == 0.0)
+    # scale = 1/2 puts the largest |coefficient| (2) at 1.
+    assert s.scale == 0.5
+    assert np.all(gx == 1.0) and np.all(gy == 1.0) and np.all(gz == 0.0)
     gx, gy, gz = s.gradient(mi.Float([1, 2, 3]), mi.Float([1, 2, 3]), 0.0)
-    assert type(gz) is mi.Float and dr.width(gz) == 3 and list(gx) == [2, 2, 2]
+    assert type(gz) is mi.Float and dr.width(gz) == 3 and list(gx) == [1, 1, 1]
     assert isinstance(s.evaluate(1.0, 2.0, 3.0), np.float64)
 
 
@@ -167,7 +169,8 @@ def test_attributes_and_text():
     assert s.bbox == ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
     assert s.to_string() == "x^2 + y^2 + z^2 - 1"
     assert "ball" in repr(s) and "degree=2" in repr(s)
-    assert Surface({(0, 0, 3): -2.5}).to_string() == "-2.5*z^3"
+    # Normalised: -2.5 / 2 (the power of two putting the largest |c| in [1, 2)).
+    assert Surface({(0, 0, 3): -2.5}).to_string() == "-1.25*z^3"
     assert Surface({(1, 0, 0): 1.0}).equation is None
 
 
