@@ -26,6 +26,7 @@ from typing import Callable, NamedTuple, Optional
 import drjit as dr
 
 from . import basis as basis_module
+from . import bounds
 from . import march
 from . import segments
 from . import settings
@@ -157,7 +158,8 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True):
         Object-space ray origin and direction (``d`` need not be unit length).
     tmax : Float or float
     bbox_min, bbox_max : 3-sequences of float
-        Region of interest (axis-aligned box).
+        Region of interest (axis-aligned box); rays are clipped to the part of it where the
+        surface can be (:func:`mitsuba_algebraic.bounds.tight_box`).
     active : Bool or bool
 
     Returns
@@ -172,6 +174,9 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True):
     """
     if not isinstance(method, Method):
         raise TypeError(f"intersect(): method must be an intersect.Method, got {type(method).__name__}")
+    # Clip to where the surface can be (cached per surface and box): accuracy and cost then do not
+    # depend on how generous the user's box is.
+    bbox_min, bbox_max = bounds.tight_box(surface, bbox_min, bbox_max)
     if method.basis == "direct" or method.root_finder == "march":
         march.check_step(method.step, bbox_min, bbox_max)
     t_near, t_far, valid = segments.clip_ray(o, d, tmax, bbox_min, bbox_max, active)

@@ -108,6 +108,17 @@ REFINE_ITERATIONS = 8
 #: near a second on the CPU (~0.6 ns per step and lane) and every sample index exact in float32.
 MARCH_MAX_STEPS = 1 << 20
 
+#: ``bounds.tight_box``: the octree stops once its cells are this many times smaller than the hull
+#: of the kept cells (the shrunk box is then at most ~2/BOUNDS_RESOLUTION of its size too large).
+BOUNDS_RESOLUTION = 32
+
+#: ``bounds.tight_box``: most octree levels (2^-40 of the box: far below float32 resolution).
+BOUNDS_MAX_LEVEL = 40
+
+#: ``bounds.tight_box``: subdivision stops (keeping the last level) before more cells than this
+#: would be kept, bounding its load-time cost (~1 s for 300-term polynomials).
+BOUNDS_MAX_CELLS = 1 << 11
+
 #: ``segments="uniform"``: a last segment shorter than this fraction of the segment length
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
 SEGMENT_MERGE_FRACTION = 1e-3

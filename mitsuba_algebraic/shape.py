@@ -12,6 +12,7 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 
+from . import bounds
 from . import intersect
 from . import march
 from . import parser
@@ -185,7 +186,7 @@ class AlgebraicShape(mi.Mesh):
         self.method = self._read_method(props)
         if self.method.basis == "direct" or self.method.root_finder == "march":
             try:
-                march.check_step(self.method.step, self.bbox_min, self.bbox_max)
+                march.check_step(self.method.step, *bounds.tight_box(self.surface, self.bbox_min, self.bbox_max))
             except ValueError as error:
                 raise ValueError(f"algebraic shape: parameter 'step': {error}") from error
         self.flip_normals = bool(_typed(props, "flip_normals", (mi.Properties.Type.Bool,), False, "a boolean"))
