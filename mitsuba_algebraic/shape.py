@@ -303,8 +303,10 @@ class AlgebraicShape(mi.Mesh):
             try:
                 self._update_transform()
             except ValueError:
-                # Keep the shape renderable with its last valid transform.
-                self.to_world = self._valid_to_world
+                # Keep the shape renderable with its last valid transform, restored in place: the
+                # scene parameters hold a reference to self.to_world and write into it.
+                mi.set_property(self.to_world, self._valid_to_world)
+                self._update_transform()
                 raise
             self._valid_to_world = mi.Transform4f(self.to_world)
         super().parameters_changed(list(keys))

@@ -286,7 +286,9 @@ def test_registered_finders_plug_in(variant):
         assert hit.numpy()[0] and abs(t.numpy()[0] - 1.0) < 1e-5
         t, hit = intersect.intersect(sphere, intersect.Method(root_finder="test_ray", segments="test_mode"),
                                      o, d, np.inf, *SPHERE_BOX)
-        assert calls == ["test_mode"] and abs(t.numpy()[0] - 0.75) < 1e-6  # the box's t_near
+        # t_near of the box shrunk to the surface (bounds.tight_box): between the user box's
+        # t_near (0.75) and the sphere (1.0).
+        assert calls == ["test_mode"] and 0.75 <= t.numpy()[0] < 1.0
         with pytest.raises(ValueError, match="test_mode"):
             intersect.Method(segments="test_mode")  # only with its finder
         with pytest.raises(ValueError, match="root_finder"):
