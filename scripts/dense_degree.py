@@ -11,14 +11,13 @@ import csv
 import pathlib
 import sys
 
-import drjit as dr
 import mitsuba as mi
 import numpy as np
 
 mi.set_variant("llvm_ad_rgb")
 
-from mitsuba_algebraic import intersect, segments, settings  # noqa: E402
-from mitsuba_algebraic.surface import Surface  # noqa: E402
+from mitsuba_algebraic import intersect, segments, settings
+from mitsuba_algebraic.surface import Surface
 
 METHODS = {
     "chebyshev/uniform": intersect.Method(),

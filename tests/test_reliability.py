@@ -52,7 +52,7 @@ def scene(shape, w=8, h=6):
 def run_python(code):
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.run([sys.executable, "-c", PRELUDE + textwrap.dedent(code)], capture_output=True, text=True,
-                          timeout=TIMEOUT, env=env, cwd=ROOT)
+                          check=False, timeout=TIMEOUT, env=env, cwd=ROOT)
 
 
 def render_aov(equation, half, w=32, h=24, integrator="algebraic_aov", spp=1, **params):
