@@ -21,7 +21,7 @@ Rules
   Q(sqrt5) as a + b*sqrt5 with rational a, b (so ``phi^2 - phi - 1`` is exactly 0).
   ``pi`` and ``sqrt2`` are float64; any coefficient touched by them becomes float64.
 - Terms that cancel are removed and do not count toward the degree; the result must
-  have total degree 1..``settings.MAX_DEGREE`` (24). The degree is bounded while
+  have total degree 1..``settings.MAX_DEGREE`` (14). The degree is bounded while
   parsing, so ``x^99999999`` or ``(x+y+z)^1000`` fail before anything is expanded
   (an intermediate above the limit is an error even if it would cancel later).
 - Every nonzero coefficient must be a normal float32 number (1.18e-38 <= |c| <= 3.4e38),

@@ -5,8 +5,13 @@ iterations, default segment length ...) lives here so that the engine, the plugi
 the tests agree on it.
 """
 
-#: Largest total degree of a polynomial accepted by the parser and the fitters.
-MAX_DEGREE = 24
+#: Largest total degree of a polynomial accepted by the parser and the fitters. Measured by
+#: scripts/dense_degree.py on dense (x + y + z)^N - 1 against its closed-form planes (4096 rays):
+#: in a box [-2, 2]^3 the certified isolator is right on every ray up to N = 14 (0.3 % wrong at 16,
+#: 46 % at 24), the float32 march methods up to N = 6 (0.02 % at 8, 1 % at 10, 12 % at 12); in
+#: [-1.2, 1.2]^3 the isolator up to N = 20, the march up to 10. Above 14 no method is right on
+#: dense polynomials, whose expanded float32/float64 evaluation cancels catastrophically.
+MAX_DEGREE = 14
 
 #: Default march step along the ray (object-space units), the paper's 0.005.
 DEFAULT_STEP = 0.005
@@ -224,7 +229,7 @@ ERROR_EXCERPT_CHARS = 60
 PARSER_MAX_NESTING = 64
 
 #: Most monomial products one parse may perform: bounds expansion to about 1 s of CPU while
-#: admitting any single dense power such as (x+y+z+1)^24 (about 190 000 products).
+#: admitting any single dense power such as (x+y+z+1)^14 (about 16 000 products).
 PARSER_MAX_WORK = 300_000
 
 # --- integrator (INTEGRATOR) ------------------------------------------------------------------

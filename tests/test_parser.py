@@ -109,7 +109,7 @@ def test_numbers_constants_and_operators():
     assert parser.parse("-x^2 + y") == {(2, 0, 0): -1.0, (0, 1, 0): 1.0}  # -(x^2)
     assert parser.parse("--+-x") == {(1, 0, 0): -1.0}
     assert parser.parse("x^0*y") == {(0, 1, 0): 1.0}
-    assert parser.parse("x^24") == {(24, 0, 0): 1.0}  # MAX_DEGREE itself is accepted
+    assert parser.parse("x^14") == {(14, 0, 0): 1.0}  # MAX_DEGREE itself is accepted
 
 
 def test_round_trip_through_surface_to_string():
@@ -143,10 +143,10 @@ def test_round_trip_through_surface_to_string():
     ("x\u00b2 + y", "unexpected character"),
     ("3", "constant polynomial"),
     ("x - x + 2", "constant polynomial"),
-    ("x^25", "exceeds the maximum 24"),
-    ("x^13*y^12", "exceeds the maximum 24"),
+    ("x^15", "exceeds the maximum 14"),
+    ("x^13*y^12", "exceeds the maximum 14"),
     ("x^99999999", "far above the maximum degree"),
-    ("(x+y+z)^1000", "exceeds the maximum 24"),
+    ("(x+y+z)^1000", "exceeds the maximum 14"),
     ("1e39*x", "not finite in float32"),
     ("pi^80*x", "not finite in float32"),
     ("1e200^2*x", "not finite in float32"),
@@ -175,13 +175,13 @@ def test_non_string_is_a_type_error():
 
 
 def test_expansion_work_is_bounded():
-    # Two products of dense degree-12 polynomials (455^2 term products each) exceed
-    # MAX_WORK; one dense degree-24 power alone does not.
-    big = "((x+y+z+1)^12)*((x+y+z+1)^12)"
-    assert parser.MAX_WORK < 2 * 455 ** 2
+    # 25 products of dense degree-7 polynomials (120^2 term products each) exceed
+    # MAX_WORK; one dense degree-14 (MAX_DEGREE) power alone does not.
+    big = " + ".join(["((x+y+z+1)^7)*((x+y+z+1)^7)"] * 25)
+    assert parser.MAX_WORK < 25 * 120 ** 2
     with pytest.raises(ValueError, match="too expensive"):
-        parser.parse(f"{big} - {big} + x")
-    assert len(parser.parse("(x+y+z+1)^24")) == math.comb(27, 3)
+        parser.parse(f"{big} + x")
+    assert len(parser.parse("(x+y+z+1)^14")) == math.comb(17, 3)
 
 
 MALICIOUS = [
