@@ -5,7 +5,8 @@ first hit along a ray is known in closed form. 4096 random rays (from a sphere o
 random points of the box [-2, 2]^3, float32) are intersected by each method on ``llvm_ad_rgb``;
 "wrong" counts rays whose hit/miss disagrees with the closed form or whose |dt| > 1e-2
 (settings.COMPARE_WRONG_SHEET). Usage: ``python scripts/dense_degree.py [--box B] [N ...]`` (box
-[-B, B]^3, default 2); writes results/dense_degree_B.csv.
+[-B, B]^3, default 2; degrees may exceed settings.MAX_DEGREE, which is raised for the run);
+writes results/dense_degree_B.csv.
 """
 import csv
 import pathlib
@@ -50,6 +51,8 @@ def closed_form(o, d, degree, lo, hi):
 
 
 def main(degrees, half):
+    # Measure beyond the accepted limit too: this script is what settings.MAX_DEGREE is chosen from.
+    settings.MAX_DEGREE = max(settings.MAX_DEGREE, *degrees)
     lo, hi = (-half,) * 3, (half,) * 3
     o, d = rays(4096, half)
     rows = []

@@ -228,3 +228,46 @@ def test_huge_equation_error_quotes_a_short_excerpt(variant):
     message = str(err.value).splitlines()[-1]
     assert "parameter 'equation'" in message and f"({len(text)} characters)" in message
     assert len(message) < 400
+
+
+# --- the degree limit -----------------------------------------------------------------------------
+
+def _dense_plane_rays(n, half, degree, seed=5):
+    """Rays toward the box and the closed-form first hit on (x + y + z)^degree = 1 (planes s = +-1)."""
+    rng = np.random.default_rng(seed)
+    u = rng.normal(size=(n, 3))
+    o = (6.0 * u / np.linalg.norm(u, axis=1, keepdims=True)).astype(np.float32)
+    d = rng.uniform(-half, half, size=(n, 3)) - o
+    d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+    o64, d64 = o.astype(np.float64), d.astype(np.float64)
+    with np.errstate(divide="ignore"):
+        inv = 1.0 / d64
+    t_a, t_b = (-half - o64) * inv, (half - o64) * inv
+    t_near = np.maximum(np.minimum(t_a, t_b).max(axis=1), 0.0)
+    t_far = np.maximum(t_a, t_b).min(axis=1)
+    s0, sd = o64.sum(axis=1), d64.sum(axis=1)
+    best = np.full(n, np.inf)
+    for level in ((1.0, -1.0) if degree % 2 == 0 else (1.0,)):
+        t = (level - s0) / sd
+        best = np.where((t >= t_near) & (t <= t_far) & (t < best), t, best)
+    return o, d, best
+
+
+def test_dense_polynomial_of_the_largest_accepted_degree_is_right_with_the_isolator(variant):
+    degree, half = settings.MAX_DEGREE, 2.0
+    o, d, ref = _dense_plane_rays(1024, half, degree)
+    s = Surface.from_equation(f"(x + y + z)^{degree} - 1")
+    t, hit = intersect.intersect(s, intersect.Method(**METHODS["bernstein/adaptive/isolate"]), mi.Vector3f(*o.T),
+                                 mi.Vector3f(*d.T), np.inf, (-half,) * 3, (half,) * 3)
+    t, hit = np.array(t), np.array(hit)
+    assert 0.2 < np.isfinite(ref).mean() < 0.9
+    assert np.array_equal(hit, np.isfinite(ref))
+    # Right sheet on every ray (scripts/dense_degree.py's criterion); the depth error itself is
+    # limited by f's conditioning at this degree (measured max 4e-4).
+    assert np.abs(t[hit] - ref[hit]).max() < settings.COMPARE_WRONG_SHEET
+
+
+def test_degree_above_the_limit_is_refused(variant):
+    with pytest.raises(RuntimeError, match=f"exceeds the maximum {settings.MAX_DEGREE}"):
+        mi.load_dict(dict(type="algebraic", equation=f"(x + y + z)^{settings.MAX_DEGREE + 1} - 1",
+                          bbox_min=[-2] * 3, bbox_max=[2] * 3))
