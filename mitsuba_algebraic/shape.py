@@ -130,14 +130,18 @@ class AlgebraicShape(mi.Mesh):
          - Largest number of ``uniform`` segments per ray (default 10, the paper's), ≥ 1.
        * - ``step``
          - float
-         - March step along the ray in object-space units (default 0.005, the paper's), > 0.
+         - March step along the ray in object-space units (default 0.005, the paper's), > 0 and,
+           with the march, at least ``march.min_step`` of the box shrunk to the surface
+           (``bounds.tight_box``): its diagonal / ``settings.MARCH_MAX_STEPS``.
        * - ``root_finder``
          - string
          - ``march`` (default, the paper's fixed-step march) or ``isolate`` (certified first-root
            isolation by Bernstein subdivision; needs ``basis="bernstein"``).
        * - ``to_world``
          - transform
-         - Object-to-world transform (default: identity).
+         - Object-to-world transform (default: identity); finite, affine and invertible in float32
+           (condition number <= ``settings.SHAPE_MAX_TRANSFORM_CONDITION``), also when edited
+           through ``mi.traverse``. A zero scale is refused.
        * - ``flip_normals``
          - boolean
          - Reverse the normal (default: false).
