@@ -14,6 +14,8 @@ object-space distances (``d`` need not be unit length).
 import drjit as dr
 
 from . import basis as basis_module
+from . import bounds
+from . import march
 from . import methods
 from . import segments
 
@@ -31,7 +33,9 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True, sphe
         Object-space ray origin and direction (``d`` need not be unit length).
     tmax : Float or float
     bbox_min, bbox_max : 3-sequences of float or None
-        Region of interest, an axis-aligned box (``None`` with ``sphere``).
+        Region of interest, an axis-aligned box (``None`` with ``sphere``). Rays are also clipped
+        to the part of the region's box where the surface can be
+        (:func:`mitsuba_algebraic.bounds.tight_box`).
     active : Bool or bool
     sphere : segments.Sphere, optional
         Region of interest, a ball (instead of the box).
@@ -48,7 +52,20 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True, sphe
     """
     if not isinstance(method, methods.Method):
         raise TypeError(f"intersect(): method must be a methods.Method option type, got {type(method).__name__}")
-    t_near, t_far, valid = segments.clip_ray(o, d, tmax, bbox_min, bbox_max, active, sphere=sphere)
+    # Clip to where the surface can be (cached per surface and box): accuracy and cost then do not
+    # depend on how generous the user's region is.
+    if sphere is None:
+        tight_min, tight_max = bounds.tight_box(surface, bbox_min, bbox_max)
+        t_near, t_far, valid = segments.clip_ray(o, d, tmax, tight_min, tight_max, active)
+    else:
+        c, r = sphere.center, sphere.radius
+        tight_min, tight_max = bounds.tight_box(surface, [x - r for x in c], [x + r for x in c])
+        t_near, t_far, valid = segments.clip_ray(o, d, tmax, None, None, active, sphere=sphere)
+        box_near, box_far, box_valid = segments.clip_ray(o, d, tmax, tight_min, tight_max, active)
+        t_near, t_far = dr.maximum(t_near, box_near), dr.minimum(t_far, box_far)
+        valid &= box_valid & (t_near <= t_far)
+    if hasattr(method, "step"):
+        march.check_step(method.step, tight_min, tight_max)
     if method.segment_root is None:
         return method.ray_root(surface, o, d, t_near, t_far, valid)
     Float = type(t_near)

@@ -21,7 +21,7 @@ Rules
   Q(sqrt5) as a + b*sqrt5 with rational a, b (so ``phi^2 - phi - 1`` is exactly 0).
   ``pi`` and ``sqrt2`` are float64; any coefficient touched by them becomes float64.
 - Terms that cancel are removed and do not count toward the degree; the result must
-  have total degree 1..``settings.MAX_DEGREE`` (24). The degree is bounded while
+  have total degree 1..``settings.MAX_DEGREE`` (14). The degree is bounded while
   parsing, so ``x^99999999`` or ``(x+y+z)^1000`` fail before anything is expanded
   (an intermediate above the limit is an error even if it would cancel later).
 - Every nonzero coefficient must be a normal float32 number (1.18e-38 <= |c| <= 3.4e38),
@@ -178,7 +178,7 @@ class _Parser:
 
     def fail(self, message, tok=None):
         kind, value, col = tok or self.peek()
-        where = "end of text" if kind == "end" else repr(value)
+        where = "end of text" if kind == "end" else excerpt(value)
         raise ValueError(f"equation: column {col} ({where}): {message}")
 
     # --- polynomial arithmetic ------------------------------------------------------
@@ -408,9 +408,18 @@ def parse(text):
         terms[m] = value
     degree = _degree(terms)
     if degree == 0:
-        raise ValueError(f"equation: {text.strip()[:60]!r} is a constant polynomial (degree 0) after expansion; "
+        raise ValueError(f"equation: {excerpt(text.strip())} is a constant polynomial (degree 0) after expansion; "
                          "its zero set is not a surface")
     return terms
+
+
+def excerpt(text):
+    """``repr`` of ``text`` cut to at most ``settings.ERROR_EXCERPT_CHARS`` characters (with its
+    length when cut), so that an error never repeats a huge input."""
+    limit = settings.ERROR_EXCERPT_CHARS
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
 
 
 def _monomial_name(m):

@@ -5,8 +5,13 @@ iterations, default segment length ...) lives here so that the engine, the plugi
 the tests agree on it.
 """
 
-#: Largest total degree of a polynomial accepted by the parser and the fitters.
-MAX_DEGREE = 24
+#: Largest total degree of a polynomial accepted by the parser and the fitters. Measured by
+#: scripts/dense_degree.py on dense (x + y + z)^N - 1 against its closed-form planes (4096 rays):
+#: in a box [-2, 2]^3 the certified isolator is right on every ray up to N = 14 (0.3 % wrong at 16,
+#: 46 % at 24), the float32 march methods up to N = 6 (0.02 % at 8, 1 % at 10, 12 % at 12); in
+#: [-1.2, 1.2]^3 the isolator up to N = 20, the march up to 10. Above 14 no method is right on
+#: dense polynomials, whose expanded float32/float64 evaluation cancels catastrophically.
+MAX_DEGREE = 14
 
 #: Default march step along the ray (object-space units), the paper's 0.005.
 DEFAULT_STEP = 0.005
@@ -23,6 +28,11 @@ DEFAULT_MAX_SEGMENTS = 10
 #: of the spherical parameterisation are projected orthogonally onto the tangent plane instead of
 #: radially (the radial projection divides by n·r̂).
 SHAPE_RADIAL_TANGENT_EPS = 1e-3
+
+#: Largest accepted condition number (largest / smallest singular value) of ``to_world``'s linear
+#: part: 2^23 = 1 / float32 epsilon, beyond which the float32 world-to-object transform of a ray
+#: loses every digit along the shortest axis.
+SHAPE_MAX_TRANSFORM_CONDITION = float(1 << 23)
 
 # --- reference.py (EVIDENCE): float64 reference intersector -------------------------
 
@@ -84,6 +94,22 @@ COMPARE_MIN_SIZE = 7
 #: the sign change was found. From a 0.005 bracket, 8 iterations reach float32 resolution on
 #: simple roots (superlinear convergence); the loop stops early on an exact zero.
 REFINE_ITERATIONS = 8
+
+#: Most march steps per ray (``march.march_first_root`` never takes more; ``march.check_step``
+#: refuses a ``step`` below ``box diagonal / MARCH_MAX_STEPS``). 2^20 keeps a worst-case ray
+#: near a second on the CPU (~0.6 ns per step and lane) and every sample index exact in float32.
+MARCH_MAX_STEPS = 1 << 20
+
+#: ``bounds.tight_box``: the octree stops once its cells are this many times smaller than the hull
+#: of the kept cells (the shrunk box is then at most ~2/BOUNDS_RESOLUTION of its size too large).
+BOUNDS_RESOLUTION = 32
+
+#: ``bounds.tight_box``: most octree levels (2^-40 of the box: far below float32 resolution).
+BOUNDS_MAX_LEVEL = 40
+
+#: ``bounds.tight_box``: subdivision stops (keeping the last level) before more cells than this
+#: would be kept, bounding its load-time cost (~1 s for 300-term polynomials).
+BOUNDS_MAX_CELLS = 1 << 11
 
 #: ``segments="uniform"``: a last segment shorter than this fraction of the segment length
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
@@ -182,12 +208,15 @@ MESH_PEER_RSS_POLL = 0.01
 #: Longest accepted equation text, in characters (hostile-input guard).
 PARSER_MAX_LENGTH = 100_000
 
+#: Longest excerpt of a bad input quoted in an error message (characters).
+ERROR_EXCERPT_CHARS = 60
+
 #: Deepest accepted parenthesis nesting; keeps the recursive-descent parser far below Python's
 #: recursion limit (about 5 frames per level).
 PARSER_MAX_NESTING = 64
 
 #: Most monomial products one parse may perform: bounds expansion to about 1 s of CPU while
-#: admitting any single dense power such as (x+y+z+1)^24 (about 190 000 products).
+#: admitting any single dense power such as (x+y+z+1)^14 (about 16 000 products).
 PARSER_MAX_WORK = 300_000
 
 # --- integrator (INTEGRATOR) ------------------------------------------------------------------
