@@ -2,7 +2,9 @@
 
 The numerical engine (parser, surfaces, polynomial bases, segments, root finders) is
 importable without a Mitsuba variant. The Mitsuba plugins (shape ``algebraic``,
-integrators ``algebraic_path`` and ``algebraic_aov``) are registered for the active
+integrators ``algebraic_path`` and ``algebraic_aov``), the scene API that lets Mitsuba's
+Python integrators see algebraic shapes (:mod:`.scene_api`), the load check
+(:mod:`.loading`) and the render guard (:mod:`.guard`) are installed for the active
 variant on import; call :func:`register` again after ``mi.set_variant``.
 """
 import importlib
@@ -28,13 +30,14 @@ from . import compare
 from . import mesh_peer
 
 #: Modules holding Mitsuba plugins; they bind to the active variant when imported.
-_PLUGIN_MODULES = ("shape", "tracing", "integrator")
+_PLUGIN_MODULES = ("shape", "tracing", "scene_api", "guard", "loading", "integrator")
 _registered_variant = None
 
 
 def register():
     """Register the ``algebraic`` shape and the ``algebraic_path``/``algebraic_aov``
-    integrators for the active Mitsuba variant (re-binding them after a variant change).
+    integrators for the active Mitsuba variant and patch its scene API (re-binding them
+    after a variant change: ``mi.set_variant(v)`` then ``register()``).
 
     Raises
     ------

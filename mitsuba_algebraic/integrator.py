@@ -1,9 +1,12 @@
-"""Integrators that see ``algebraic`` shapes: ``algebraic_path`` and ``algebraic_aov``.
+"""This package's integrators: ``algebraic_path`` and ``algebraic_aov``.
 
 Native Mitsuba integrators never call Python code, so they cannot intersect the
-``algebraic`` shape. These integrators route every ray query (camera rays, bounces and
-shadow rays) through :mod:`mitsuba_algebraic.tracing`, which merges native geometry with
-the algebraic shapes of the scene.
+``algebraic`` shape (Mitsuba's Python integrators can, through
+:mod:`mitsuba_algebraic.scene_api`). ``algebraic_path`` is Mitsuba's ``path`` in
+Python (same estimator, same sampler order), ``algebraic_aov`` its ``aov`` for depth
+and normals; they route every ray query (camera rays, bounces and shadow rays) through
+:mod:`mitsuba_algebraic.tracing`, which merges native geometry with the algebraic
+shapes of the scene.
 """
 import drjit as dr
 import mitsuba as mi
@@ -74,10 +77,9 @@ class AlgebraicPathIntegrator(mi.SamplingIntegrator):
         }
     """
 
-    SEES_ALGEBRAIC_SHAPES = True
-
     def __init__(self, props):
         super().__init__(props)
+        self._media_warned = set()
         if mi.is_polarized:
             raise ValueError(f"algebraic_path does not support polarized variants "
                              f"(active variant: {mi.variant()})")
@@ -97,6 +99,19 @@ class AlgebraicPathIntegrator(mi.SamplingIntegrator):
         max_depth = -1 if self.max_depth == _INFINITE_DEPTH else self.max_depth
         return (f"AlgebraicPathIntegrator[max_depth = {max_depth}, rr_depth = {self.rr_depth}, "
                 f"hide_emitters = {self.hide_emitters}]")
+
+    def _warn_about_media(self, scene):
+        """Log once per scene that participating media are ignored (as Mitsuba's ``path``)."""
+        if id(scene) in self._media_warned:
+            return
+        media = [shape.id() for shape in scene.shapes()
+                 if shape.interior_medium() is not None or shape.exterior_medium() is not None]
+        if media:
+            self._media_warned.add(id(scene))
+            mi.Log(mi.LogLevel.Warn,
+                   f"algebraic_path ignores participating media (as Mitsuba's 'path'): the media of "
+                   f"{', '.join(repr(m) for m in media)} are not rendered; use 'prbvolpath', which sees "
+                   f"algebraic shapes and their interior/exterior media.")
 
     @dr.syntax
     def _skip_area_emitters(self, scene, ray, si, shapes, active):
@@ -120,6 +135,7 @@ class AlgebraicPathIntegrator(mi.SamplingIntegrator):
             return mi.Spectrum(0), mi.Bool(False), []
 
         shapes = tracing.algebraic_shapes(scene)
+        self._warn_about_media(scene)
         bsdf_ctx = mi.BSDFContext()
 
         # --------------------- Configure loop state ----------------------
@@ -226,8 +242,6 @@ class AlgebraicAOVIntegrator(mi.SamplingIntegrator):
 
         {'type': 'algebraic_aov', 'normal': 'geometric'}
     """
-
-    SEES_ALGEBRAIC_SHAPES = True
 
     def __init__(self, props):
         super().__init__(props)

@@ -211,3 +211,9 @@ PATH_RR_DEPTH = 5
 
 #: Normals ``algebraic_aov`` can write: the shading frame's normal or the geometric one.
 AOV_NORMALS = ("shading", "geometric")
+
+# --- shape.py / scene_api.py (CITIZEN): variants ------------------------------------------
+
+#: Prefixes of the Mitsuba variants the ``algebraic`` shape runs on (the JIT ones; scalar
+#: variants would trace one ray per Python call and are refused at load).
+JIT_VARIANT_PREFIXES = ("llvm_", "cuda_")

@@ -7,6 +7,7 @@ covers the shape). The actual geometry is intersected by :func:`mitsuba_algebrai
 in object space; only this package's integrators (``algebraic_path``, ``algebraic_aov``) call it.
 """
 import math
+import weakref
 
 import drjit as dr
 import mitsuba as mi
@@ -26,6 +27,14 @@ PARAMETERS = ("equation", "surface", "surface_degree", "bbox_min", "bbox_max", "
               "segment_length", "max_segments", "step", "root_finder", "to_world", "flip_normals")
 
 _FLOAT_TYPES = (mi.Properties.Type.Float, mi.Properties.Type.Integer)
+
+#: Every live shape of this variant; :mod:`mitsuba_algebraic.scene_api` dispatches
+#: ``PreliminaryIntersection3f.compute_surface_interaction`` over them.
+LIVE = weakref.WeakSet()
+
+#: Name of the one-value face attribute every shape carries: Mitsuba's loader merges meshes
+#: sharing a BSDF (``merge`` shape, ``optimize=True``) but leaves meshes with attributes alone.
+KEEP_ATTRIBUTE = "face_algebraic"
 
 
 def _typed(props, name, types, default, what):
@@ -150,8 +159,13 @@ class AlgebraicShape(mi.Mesh):
 
     def __init__(self, props):
         name = props.id() or "algebraic"
+        if not dr.is_jit_v(mi.Float):
+            raise ValueError(f"algebraic shape: the active variant {mi.variant()!r} is not supported; use a JIT "
+                             f"variant: {', '.join(v for v in mi.variants() if v.startswith(settings.JIT_VARIANT_PREFIXES))}")
         self._check_properties(props)
         mi.Mesh.__init__(self, name, 3, 1, props)
+        self.add_attribute(KEEP_ATTRIBUTE, 1, [1.0])
+        LIVE.add(self)
         self.surface = self._read_surface(props)
         self.preset = props.get("surface") if "surface" in props else None
         self.bbox_min, self.bbox_max = self._read_box(props, self.surface)

@@ -7,11 +7,10 @@ code. Integrators of this package therefore route every ray query through this m
 which merges ``scene.ray_intersect_preliminary`` / ``scene.ray_test`` with the
 intersection routines of each :class:`~mitsuba_algebraic.shape.AlgebraicShape`.
 
-Also installs a guard around :func:`mi.render` that warns when a scene holding
-algebraic shapes is rendered by an integrator that cannot see them.
+The same functions back :mod:`mitsuba_algebraic.scene_api`, which installs them as
+``mi.Scene``'s methods; here they call Mitsuba's native (C++) queries directly.
 """
 import functools
-import inspect
 import sys
 
 import drjit as dr
@@ -19,12 +18,28 @@ import mitsuba as mi
 
 VARIANT = mi.variant()
 
-#: Name of the class attribute by which an integrator declares that it traces algebraic
-#: shapes (duck-typed, because plugin modules are reloaded on a variant change).
-SEES_ALGEBRAIC_SHAPES = "SEES_ALGEBRAIC_SHAPES"
-
 _SHAPE_MODULE = "mitsuba_algebraic.shape"
-_HOOK_MARKER = "_mitsuba_algebraic_render_guard"
+
+#: Attribute under which a patched method of ``mi.Scene`` (see
+#: :mod:`mitsuba_algebraic.scene_api`) keeps Mitsuba's original method.
+ORIGINAL = "_mitsuba_algebraic_original"
+
+
+def native_method(cls, name):
+    """Mitsuba's own ``cls.name``, also after :mod:`mitsuba_algebraic.scene_api` patched it."""
+    method = getattr(cls, name)
+    return getattr(method, ORIGINAL, method)
+
+
+#: The classes whose methods :mod:`mitsuba_algebraic.scene_api` replaces.
+_OWNERS = {"ray_intersect": "Scene", "ray_intersect_preliminary": "Scene", "ray_test": "Scene",
+           "sample_emitter_direction": "Scene", "compute_surface_interaction": "PreliminaryIntersection3f"}
+
+
+def native(name):
+    """Mitsuba's native (C++) ``name`` of the active variant, e.g. ``native("ray_test")``:
+    it sees native geometry only."""
+    return native_method(getattr(mi, _OWNERS[name]), name)
 
 
 def _shape_class():
@@ -85,9 +100,21 @@ def _world_boxes(shapes):
 
 
 def _box_lanes(box, ray, tmax, active):
-    """Lanes whose ray segment [0, tmax] overlaps the world box (slab test)."""
-    hit, t_near, t_far = mi.BoundingBox3f(mi.Point3f(*box[0]), mi.Point3f(*box[1])).ray_intersect(ray)
-    return active & hit & (t_far >= 0) & (t_near <= tmax)
+    """Lanes whose ray segment [0, tmax] overlaps the world box (slab test).
+
+    Written out rather than ``mi.BoundingBox3f.ray_intersect``: that binding is shared by
+    the variants of one backend and accepts only the ``Ray3f`` of the variant imported
+    first (an ``llvm_ad_mono`` ray fails on it after ``llvm_ad_rgb``).
+    """
+    lo, hi = mi.Vector3f(*box[0]), mi.Vector3f(*box[1])
+    o, d = mi.Vector3f(ray.o), mi.Vector3f(ray.d)
+    d_rcp = dr.rcp(d)
+    t1, t2 = (lo - o) * d_rcp, (hi - o) * d_rcp
+    t_near = dr.max(dr.minimum(t1, t2))
+    t_far = dr.min(dr.maximum(t1, t2))
+    # Axis-parallel rays: inside the slab, or no hit (as Mitsuba's BoundingBox::ray_intersect).
+    parallel_ok = dr.all((d != 0) | ((o > lo) & (o < hi)))
+    return active & parallel_ok & (t_far >= t_near) & (t_far >= 0) & (t_near <= tmax)
 
 
 def _not_algebraic(pi, shapes):
@@ -102,7 +129,98 @@ def _not_algebraic(pi, shapes):
     return keep
 
 
-def ray_intersect(scene, ray, shapes, active=True):
+def ray_intersect_preliminary(scene, ray, shapes, coherent=False, active=True):
+    """Nearest preliminary hit among native geometry and algebraic shapes.
+
+    Parameters
+    ----------
+    scene : mi.Scene
+    ray : mi.Ray3f
+        World-space rays; ``ray.maxt`` bounds the search.
+    shapes : list of AlgebraicShape
+        Usually ``algebraic_shapes(scene)``.
+    coherent : bool or mi.Bool
+        Passed to Mitsuba's native query.
+    active : mi.Bool
+        Lanes to trace.
+
+    Returns
+    -------
+    mi.PreliminaryIntersection3f
+        Native hits and algebraic hits (``shape`` = the AlgebraicShape), whichever is
+        nearer; :func:`compute_surface_interaction` expands it.
+
+    Notes
+    -----
+    Each algebraic shape is intersected only on lanes whose ray meets its world box
+    before the nearest hit found so far (the box test is a cheap slab test, the shape's
+    intersection a root search), and with ``maxt`` shortened to that hit.
+    """
+    active = mi.Bool(active)
+    pi = native("ray_intersect_preliminary")(scene, ray, coherent, active)
+    if not shapes:
+        return pi
+    hit = active & pi.is_valid() & _not_algebraic(pi, shapes)
+    pi.valid = hit
+    pi.t = dr.select(hit, pi.t, dr.inf)
+    for shape, box in zip(shapes, _world_boxes(shapes)):
+        tmax = dr.minimum(ray.maxt, pi.t)
+        lanes = _box_lanes(box, ray, tmax, active)
+        ray_shape = mi.Ray3f(ray)
+        ray_shape.maxt = tmax
+        pi_shape = shape.ray_intersect_preliminary(ray_shape, 0, lanes)
+        closer = lanes & pi_shape.is_valid() & (pi_shape.t < pi.t)
+        pi[closer] = pi_shape
+    return pi
+
+
+def _algebraic_index(pi, shapes, active):
+    """Per lane: 1 + the index in ``shapes`` of the algebraic shape ``pi`` hit, 0 elsewhere."""
+    index = mi.UInt32(0)
+    for i, shape in enumerate(shapes):
+        index[active & (pi.shape == mi.ShapePtr(shape))] = i + 1
+    return index
+
+
+def compute_surface_interaction(pi, ray, shapes, ray_flags=mi.RayFlags.All, active=True):
+    """Expand preliminary hits of native and algebraic shapes into full interactions.
+
+    Lanes on native shapes go to Mitsuba's own ``compute_surface_interaction``; lanes on
+    an algebraic shape of ``shapes`` to that shape's method, through one ``dr.switch``
+    over the shapes (an indirect call, so the cost per lane does not grow with the
+    number of shapes).
+
+    Parameters
+    ----------
+    pi : mi.PreliminaryIntersection3f
+    ray : mi.Ray3f
+        The ray of ``pi``.
+    shapes : list of AlgebraicShape
+        The algebraic shapes ``pi.shape`` may point to.
+    ray_flags : int
+    active : mi.Bool
+
+    Returns
+    -------
+    mi.SurfaceInteraction3f
+    """
+    active = mi.Bool(active) & pi.is_valid()
+    if not shapes:
+        return native("compute_surface_interaction")(pi, ray, ray_flags, active)
+    index = _algebraic_index(pi, shapes, active)
+    algebraic = index > 0
+    si = native("compute_surface_interaction")(pi, ray, ray_flags, active & ~algebraic)
+    targets = [functools.partial(_shape_interaction, shape) for shape in shapes]
+    si_shape = dr.switch(index - 1, targets, ray, pi, ray_flags, algebraic)
+    si[algebraic] = si_shape
+    return si
+
+
+def _shape_interaction(shape, ray, pi, ray_flags, active):
+    return shape.compute_surface_interaction(ray, pi, ray_flags, active)
+
+
+def ray_intersect(scene, ray, shapes, active=True, ray_flags=mi.RayFlags.All, coherent=False):
     """Nearest surface interaction among native geometry and algebraic shapes.
 
     Parameters
@@ -115,47 +233,17 @@ def ray_intersect(scene, ray, shapes, active=True):
         works too, but only outside symbolic loops: its boxes are read on each call).
     active : mi.Bool
         Lanes to trace.
+    ray_flags : int
+        Passed to native shapes (algebraic shapes compute every field).
+    coherent : bool or mi.Bool
 
     Returns
     -------
     mi.SurfaceInteraction3f
-        Full interaction (``mi.RayFlags.All``) of the nearest hit; invalid
-        (``t = inf``) where nothing is hit.
-
-    Notes
-    -----
-    Each algebraic shape is intersected only on lanes whose ray meets its world box
-    before the nearest hit found so far (the box test is a cheap slab test, the shape's
-    intersection a root search), and with ``maxt`` shortened to that hit. The full
-    interaction of an algebraic shape is computed only on the lanes where it is nearest.
+        Full interaction of the nearest hit; invalid (``t = inf``) where nothing is hit.
     """
-    active = mi.Bool(active)
-    pi = scene.ray_intersect_preliminary(ray, coherent=False, active=active)
-    native = active & pi.is_valid() & _not_algebraic(pi, shapes)
-    si = pi.compute_surface_interaction(ray, mi.RayFlags.All, native)
-    if not shapes:
-        return si
-    t_best = dr.select(native, pi.t, dr.inf)
-
-    hits = []
-    for shape, box in zip(shapes, _world_boxes(shapes)):
-        tmax = dr.minimum(ray.maxt, t_best)
-        lanes = _box_lanes(box, ray, tmax, active)
-        ray_shape = mi.Ray3f(ray)
-        ray_shape.maxt = tmax
-        pi_shape = shape.ray_intersect_preliminary(ray_shape, 0, lanes)
-        closer = lanes & pi_shape.is_valid() & (pi_shape.t < t_best)
-        t_best = dr.select(closer, pi_shape.t, t_best)
-        hits.append((shape, pi_shape, closer))
-
-    for index, (shape, pi_shape, closer) in enumerate(hits):
-        # A later shape may have found a nearer hit: keep lanes where this one wins.
-        nearest = mi.Bool(closer)
-        for _, _, later in hits[index + 1:]:
-            nearest &= ~later
-        si_shape = shape.compute_surface_interaction(ray, pi_shape, mi.RayFlags.All, nearest)
-        si[nearest] = si_shape
-    return si
+    pi = ray_intersect_preliminary(scene, ray, shapes, coherent, active)
+    return compute_surface_interaction(pi, ray, shapes, ray_flags, active)
 
 
 def ray_test(scene, ray, shapes, active=True):
@@ -176,7 +264,7 @@ def ray_test(scene, ray, shapes, active=True):
         True on lanes where something blocks the ray.
     """
     active = mi.Bool(active)
-    occluded = scene.ray_test(ray, active)
+    occluded = native("ray_test")(scene, ray, active)
     for shape, box in zip(shapes, _world_boxes(shapes)):
         # Skip lanes already occluded and lanes missing the shape's box.
         lanes = _box_lanes(box, ray, ray.maxt, active & ~occluded)
@@ -184,66 +272,21 @@ def ray_test(scene, ray, shapes, active=True):
     return occluded
 
 
-def check_integrator(scene, integrator=None):
-    """Warn if ``scene`` holds algebraic shapes that ``integrator`` cannot see.
+def sample_emitter_direction(scene, ref, sample, shapes, active=True):
+    """``scene.sample_emitter_direction(ref, sample, test_visibility=True)`` with shadows of
+    algebraic shapes.
 
-    Native integrators (``path``, ``direct``, ``aov``, ...) trace only Mitsuba's own
-    geometry, so they would silently render the scene without its algebraic shapes.
-
-    Parameters
-    ----------
-    scene : mi.Scene
-    integrator : mi.Integrator, optional
-        Defaults to the scene's integrator.
+    Mitsuba tests visibility inside C++ (native geometry only); here the direction is
+    sampled without it and the shadow ray goes through :func:`ray_test`. Occluded samples
+    get zero weight and zero pdf, as in Mitsuba's ``Scene::sample_emitter_direction``.
 
     Returns
     -------
-    bool
-        True if the integrator sees every shape of the scene (no warning logged).
+    (mi.DirectionSample3f, mi.Spectrum)
     """
-    if integrator is None:
-        integrator = scene.integrator()
-    if integrator is None or getattr(integrator, SEES_ALGEBRAIC_SHAPES, False):
-        return True
-    shapes = algebraic_shapes(scene)
-    if not shapes:
-        return True
-    names = ", ".join(shape.id() or "<unnamed>" for shape in shapes)
-    kind = integrator.class_name() if hasattr(integrator, "class_name") else type(integrator).__name__
-    mi.Log(mi.LogLevel.Warn,
-           f"mitsuba_algebraic: the scene holds {len(shapes)} 'algebraic' shape(s) ({names}) "
-           f"that the integrator {kind} cannot see (Mitsuba's own integrators trace native "
-           f"geometry only); they will be missing from the image. Use the 'algebraic_path' "
-           f"or 'algebraic_aov' integrator.")
-    return False
-
-
-def install_render_guard():
-    """Wrap :func:`mi.render` so that every call runs :func:`check_integrator` first.
-
-    Idempotent (a reload after a variant change does not wrap twice). Assigning
-    ``mi.render`` survives ``mi.set_variant`` on Mitsuba 3.9.1. Native integrators never
-    call back into Python, so the check has to sit in front of them: ``mi.render`` is the
-    entry point of Python rendering and of this package's CLI (a direct
-    ``integrator.render(scene, sensor)`` call bypasses it; call :func:`check_integrator`
-    there). The check runs at render time, not at load time, because the integrator
-    passed to ``mi.render`` may differ from the scene's.
-    """
-    render = mi.render
-    if getattr(render, _HOOK_MARKER, False):
-        return
-    signature = inspect.signature(render)
-
-    @functools.wraps(render)
-    def guarded_render(*args, **kwargs):
-        bound = signature.bind(*args, **kwargs)
-        # Look the check up at call time so the reloaded module's version runs.
-        sys.modules[__name__].check_integrator(bound.arguments["scene"],
-                                               bound.arguments.get("integrator"))
-        return render(*args, **kwargs)
-
-    setattr(guarded_render, _HOOK_MARKER, True)
-    mi.render = guarded_render
-
-
-install_render_guard()
+    active = mi.Bool(active)
+    ds, weight = native("sample_emitter_direction")(scene, ref, sample, False, active)
+    occluded = ray_test(scene, ref.spawn_ray_to(ds.p), shapes, active & (ds.pdf != 0))
+    weight[occluded] = 0
+    ds.pdf[occluded] = 0
+    return ds, weight

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from mitsuba_algebraic import settings
+from mitsuba_algebraic import tracing
 
 from _rays import random_rays
 
@@ -276,7 +277,8 @@ def test_native_ray_tracing_never_reports_the_placeholder_triangle():
     s = np.linspace(-1.0, 1.0, 201)
     o = np.stack([s - 0.5, s + 0.5, s]).astype(np.float32)
     d = np.tile(np.array([[1.0], [-1.0], [0.0]], dtype=np.float32) / np.sqrt(2), (1, s.size))
-    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(o), mi.Vector3f(d)))
+    # Mitsuba's own query (mi.Scene.ray_intersect itself sees algebraic shapes once patched).
+    si = tracing.native("ray_intersect")(scene, mi.Ray3f(mi.Point3f(o), mi.Vector3f(d)))
     assert not np.any(np.array(si.is_valid()))
 
 

@@ -3,8 +3,6 @@
 References are scenes in which Mitsuba's native ``sphere`` stands where the algebraic unit
 sphere is (same ``to_world``).
 """
-import importlib
-
 import numpy as np
 import drjit as dr
 import mitsuba as mi
@@ -61,27 +59,6 @@ def shape_index(si, shapes):
     return np.array(index)
 
 
-@pytest.fixture
-def log_messages():
-    """Warnings logged through Mitsuba's logger during the test."""
-    class Capture(mi.Appender):
-        def __init__(self):
-            super().__init__()
-            self.messages = []
-
-        def append(self, level, text):
-            self.messages.append((level, text))
-
-        def log_progress(self, *args):
-            pass
-
-    capture = Capture()
-    logger = mi.logger()
-    logger.add_appender(capture)
-    yield capture.messages
-    logger.remove_appender(capture)
-
-
 # --------------------------------------------------------------------------- shape lists
 
 def test_algebraic_shapes_lists_only_algebraic_shapes_with_their_boxes():
@@ -107,8 +84,8 @@ def test_placeholder_triangle_is_never_hit_by_native_queries():
     d = rng.normal(size=(3, N_RAYS))
     d /= np.linalg.norm(d, axis=0)
     ray = mi.Ray3f(mi.Point3f(target - 3 * d), mi.Vector3f(d))
-    assert dr.count(scene.ray_intersect_preliminary(ray).is_valid())[0] == 0
-    assert dr.count(scene.ray_test(ray))[0] == 0
+    assert dr.count(tracing.native("ray_intersect_preliminary")(scene, ray).is_valid())[0] == 0
+    assert dr.count(tracing.native("ray_test")(scene, ray))[0] == 0
 
 
 # --------------------------------------------------------------------------- ray_intersect
@@ -208,7 +185,7 @@ def test_shapes_are_only_asked_about_rays_that_meet_their_box(monkeypatch):
     box = mi.BoundingBox3f(mi.Point3f(*lo), mi.Point3f(*hi))
     ray = random_rays(seed=6, spread=4.0)
     in_box = np.array(box.ray_intersect(ray)[0])
-    floor_hit = np.array(scene.ray_intersect(ray).t)
+    floor_hit = np.array(tracing.native("ray_intersect")(scene, ray).t)
 
     cls = type(shapes[0])
     asked = {}
@@ -230,53 +207,3 @@ def test_shapes_are_only_asked_about_rays_that_meet_their_box(monkeypatch):
     assert np.array_equal(asked["ray_intersect_preliminary"], expected)
     tracing.ray_test(scene, ray, shapes, True)
     assert not (asked["ray_test"] & ~in_box).any()
-
-
-# --------------------------------------------------------------------------- render guard
-
-def small_scene(integrator, algebraic=True):
-    d = {"type": "scene", "f": floor(), "integrator": {"type": integrator},
-         "sensor": {"type": "perspective", "film": {"type": "hdrfilm", "width": 8, "height": 8},
-                    "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0],
-                                                               up=[0, 1, 0])}}
-    if algebraic:
-        d["blob"] = algebraic_sphere()
-    return mi.load_dict(d)
-
-
-def warnings_about_algebraic(messages):
-    return [text for level, text in messages if level == mi.LogLevel.Warn and "'algebraic' shape" in text]
-
-
-def test_native_integrator_on_algebraic_scene_warns_at_render(log_messages):
-    scene = small_scene("path")
-    mi.render(scene, spp=1)
-    found = warnings_about_algebraic(log_messages)
-    assert len(found) == 1
-    assert "blob" in found[0] and "algebraic_path" in found[0]
-    # The integrator passed to mi.render is the one checked.
-    mi.render(scene, integrator=mi.load_dict({"type": "algebraic_path"}), spp=1)
-    mi.render(scene, mi.traverse(scene), integrator=mi.load_dict({"type": "direct"}), spp=1)
-    assert len(warnings_about_algebraic(log_messages)) == 2
-
-
-@pytest.mark.parametrize("integrator, algebraic", [("algebraic_path", True), ("algebraic_aov", True),
-                                                   ("path", False)])
-def test_no_warning_when_every_shape_is_seen(log_messages, integrator, algebraic):
-    scene = small_scene(integrator, algebraic)
-    assert tracing.check_integrator(scene)
-    mi.render(scene, spp=1)
-    assert warnings_about_algebraic(log_messages) == []
-
-
-def test_check_integrator_reports_blind_integrators(log_messages):
-    scene = small_scene("algebraic_path")
-    assert not tracing.check_integrator(scene, mi.load_dict({"type": "aov", "aovs": "dd:depth"}))
-    assert len(warnings_about_algebraic(log_messages)) == 1
-
-
-def test_render_guard_is_installed_once_across_reloads():
-    importlib.reload(tracing)
-    guard = mi.render
-    assert getattr(guard, "_mitsuba_algebraic_render_guard", False)
-    assert not getattr(guard.__wrapped__, "_mitsuba_algebraic_render_guard", False)
