@@ -30,7 +30,7 @@ from . import compare
 from . import mesh_peer
 
 #: Modules holding Mitsuba plugins; they bind to the active variant when imported.
-_PLUGIN_MODULES = ("shape", "tracing", "scene_api", "guard", "loading", "integrator")
+_PLUGIN_MODULES = ("shape", "shape_groups", "tracing", "scene_api", "guard", "loading", "integrator")
 _registered_variant = None
 
 

@@ -19,6 +19,7 @@ import sys
 
 import mitsuba as mi
 
+from . import shape_groups
 from . import tracing
 
 VARIANT = mi.variant()
@@ -34,7 +35,8 @@ def _live():
 
 
 def check_scene(scene, created):
-    """Raise ``ValueError`` if a shape of ``created`` is not among ``scene``'s shapes.
+    """Raise ``ValueError`` if a shape of ``created`` is not among ``scene``'s shapes (and
+    cache each shape's transform for :mod:`mitsuba_algebraic.shape_groups`).
 
     Parameters
     ----------
@@ -42,7 +44,10 @@ def check_scene(scene, created):
     created : list of AlgebraicShape
         The shapes created while ``scene`` was loaded.
     """
-    in_scene = {id(shape) for shape in tracing.algebraic_shapes(scene)}
+    shapes = tracing.algebraic_shapes(scene)
+    for shape in shapes:
+        shape_groups.to_object_rows(shape)  # cached now, outside any symbolic loop
+    in_scene = {id(shape) for shape in shapes}
     missing = [shape for shape in created if id(shape) not in in_scene]
     if missing:
         names = ", ".join(repr(shape.id()) for shape in missing)

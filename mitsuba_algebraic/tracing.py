@@ -16,6 +16,8 @@ import sys
 import drjit as dr
 import mitsuba as mi
 
+from . import shape_groups
+
 VARIANT = mi.variant()
 
 _SHAPE_MODULE = "mitsuba_algebraic.shape"
@@ -57,12 +59,21 @@ class ShapeList(list):
 
     The boxes are read once, as Python floats, when the list is built (outside any
     symbolic loop): inside ``dr.while_loop`` a shape's JIT ``bbox()`` could not be
-    evaluated, whereas literal boxes can be used freely.
+    evaluated, whereas literal boxes can be used freely. ``groups`` puts shapes that share
+    a surface, method and object box together, to be traced by one kernel.
     """
 
     def __init__(self, shapes):
         super().__init__(shapes)
         self.boxes = {id(shape): _scalar_box(shape.bbox()) for shape in shapes}
+        self._groups = None
+
+    @property
+    def groups(self):
+        """The shapes in :class:`~mitsuba_algebraic.shape_groups.Group` s (built on first use)."""
+        if self._groups is None:
+            self._groups = shape_groups.groups(self, _world_boxes(self))
+        return self._groups
 
 
 def _scalar_box(box):
@@ -97,24 +108,6 @@ def _world_boxes(shapes):
     """World boxes of ``shapes``: cached on a ShapeList, else read now (outside loops only)."""
     cached = getattr(shapes, "boxes", {})
     return [cached.get(id(shape)) or _scalar_box(shape.bbox()) for shape in shapes]
-
-
-def _box_lanes(box, ray, tmax, active):
-    """Lanes whose ray segment [0, tmax] overlaps the world box (slab test).
-
-    Written out rather than ``mi.BoundingBox3f.ray_intersect``: that binding is shared by
-    the variants of one backend and accepts only the ``Ray3f`` of the variant imported
-    first (an ``llvm_ad_mono`` ray fails on it after ``llvm_ad_rgb``).
-    """
-    lo, hi = mi.Vector3f(*box[0]), mi.Vector3f(*box[1])
-    o, d = mi.Vector3f(ray.o), mi.Vector3f(ray.d)
-    d_rcp = dr.rcp(d)
-    t1, t2 = (lo - o) * d_rcp, (hi - o) * d_rcp
-    t_near = dr.max(dr.minimum(t1, t2))
-    t_far = dr.min(dr.maximum(t1, t2))
-    # Axis-parallel rays: inside the slab, or no hit (as Mitsuba's BoundingBox::ray_intersect).
-    parallel_ok = dr.all((d != 0) | ((o > lo) & (o < hi)))
-    return active & parallel_ok & (t_far >= t_near) & (t_far >= 0) & (t_near <= tmax)
 
 
 def _not_algebraic(pi, shapes):
@@ -154,7 +147,9 @@ def ray_intersect_preliminary(scene, ray, shapes, coherent=False, active=True):
     -----
     Each algebraic shape is intersected only on lanes whose ray meets its world box
     before the nearest hit found so far (the box test is a cheap slab test, the shape's
-    intersection a root search), and with ``maxt`` shortened to that hit.
+    intersection a root search), and with ``maxt`` shortened to that hit; shapes sharing
+    a surface, method and object box share one traced intersection
+    (:mod:`mitsuba_algebraic.shape_groups`).
     """
     active = mi.Bool(active)
     pi = native("ray_intersect_preliminary")(scene, ray, coherent, active)
@@ -163,15 +158,15 @@ def ray_intersect_preliminary(scene, ray, shapes, coherent=False, active=True):
     hit = active & pi.is_valid() & _not_algebraic(pi, shapes)
     pi.valid = hit
     pi.t = dr.select(hit, pi.t, dr.inf)
-    for shape, box in zip(shapes, _world_boxes(shapes)):
-        tmax = dr.minimum(ray.maxt, pi.t)
-        lanes = _box_lanes(box, ray, tmax, active)
-        ray_shape = mi.Ray3f(ray)
-        ray_shape.maxt = tmax
-        pi_shape = shape.ray_intersect_preliminary(ray_shape, 0, lanes)
-        closer = lanes & pi_shape.is_valid() & (pi_shape.t < pi.t)
-        pi[closer] = pi_shape
+    for group in _groups(shapes):
+        pi_group = group.ray_intersect_preliminary(ray, pi.t, active)
+        pi[pi_group.is_valid()] = pi_group
     return pi
+
+
+def _groups(shapes):
+    groups = getattr(shapes, "groups", None)
+    return groups if groups is not None else shape_groups.groups(shapes, _world_boxes(shapes))
 
 
 def _algebraic_index(pi, shapes, active):
@@ -265,10 +260,9 @@ def ray_test(scene, ray, shapes, active=True):
     """
     active = mi.Bool(active)
     occluded = native("ray_test")(scene, ray, active)
-    for shape, box in zip(shapes, _world_boxes(shapes)):
-        # Skip lanes already occluded and lanes missing the shape's box.
-        lanes = _box_lanes(box, ray, ray.maxt, active & ~occluded)
-        occluded |= lanes & shape.ray_test(ray, lanes)
+    for group in _groups(shapes):
+        # Lanes already occluded are skipped.
+        occluded |= group.ray_test(ray, active & ~occluded)
     return occluded
 
 

@@ -1,0 +1,65 @@
+"""Tests of ``mitsuba_algebraic.shape_groups``: many shapes of one surface, one traced kernel.
+
+The reference is a scene of Mitsuba's native spheres with the same transforms; hit
+distances agree to the float32 root refinement (T_TOL as in tests/test_tracing.py).
+"""
+import drjit as dr
+import mitsuba as mi
+import numpy as np
+
+from mitsuba_algebraic import shape_groups
+from mitsuba_algebraic import tracing
+
+import _rays
+
+T_TOL = 1e-4
+BOX = {"bbox_min": [-1.1] * 3, "bbox_max": [1.1] * 3}
+
+
+def spheres(kind, count=12, seed=0):
+    """``count`` spheres of radius 0.3–0.6 at random places in [-2, 2]^3 (they may overlap)."""
+    rng = np.random.default_rng(seed)
+    T = mi.ScalarTransform4f
+    shapes = {}
+    for i in range(count):
+        to_world = T().translate(rng.uniform(-2, 2, 3).tolist()).scale(float(rng.uniform(0.3, 0.6)))
+        if kind == "native":
+            shapes[f"s{i}"] = {"type": "sphere", "to_world": to_world}
+        else:
+            shapes[f"s{i}"] = {"type": "algebraic", "equation": "x^2 + y^2 + z^2 - 1", "to_world": to_world, **BOX}
+    return shapes
+
+
+def test_shapes_of_one_surface_form_one_group_and_others_their_own():
+    extra = {"same_written_otherwise": {"type": "algebraic", "equation": "z^2 + y*y + x^2 - 1", **BOX},
+             "other_box": {"type": "algebraic", "equation": "x^2 + y^2 + z^2 - 1",
+                           "bbox_min": [-1.2] * 3, "bbox_max": [1.2] * 3},
+             "other_surface": {"type": "algebraic", "equation": "x^2 + y^2 + z^2 - 0.5", **BOX},
+             "other_method": {"type": "algebraic", "equation": "x^2 + y^2 + z^2 - 1", "basis": "bernstein", **BOX}}
+    scene = mi.load_dict({"type": "scene", **spheres("algebraic"), **extra})
+    sizes = sorted(len(g.shapes) for g in tracing.algebraic_shapes(scene).groups)
+    assert sizes == [1, 1, 1, 13]
+
+
+def test_grouped_shapes_intersect_like_native_spheres():
+    ours = mi.load_dict({"type": "scene", **spheres("algebraic")})
+    ref = mi.load_dict({"type": "scene", **spheres("native")})
+    shapes = tracing.algebraic_shapes(ours)
+    assert len(shapes.groups) == 1
+    ray = _rays.random_rays(4000, 5, radius=6.0, spread=2.5)
+    pi = tracing.ray_intersect_preliminary(ours, ray, shapes)
+    pi_ref = ref.ray_intersect_preliminary(ray)
+    hit, hit_ref = np.array(pi.is_valid()), np.array(pi_ref.is_valid())
+    assert 0.2 < hit_ref.mean() < 0.8
+    assert np.mean(hit != hit_ref) < 0.005  # grazing rays
+    both = hit & hit_ref
+    assert np.abs(np.array(pi.t)[both] - np.array(pi_ref.t)[both]).max() < T_TOL
+    # The nearest of overlapping spheres is the one reported (same index in both scenes).
+    index = np.full(4000, -1)
+    index_ref = np.full(4000, -1)
+    for i, (shape, shape_ref) in enumerate(zip(shapes, ref.shapes())):
+        index[np.array(pi.shape == mi.ShapePtr(shape)) & hit] = i
+        index_ref[np.array(pi_ref.shape == mi.ShapePtr(shape_ref)) & hit_ref] = i
+    assert np.mean(index[both] != index_ref[both]) < 0.005
+    occluded = np.array(tracing.ray_test(ours, ray, shapes))
+    assert np.mean(occluded != np.array(ref.ray_test(ray))) < 0.005
