@@ -10,7 +10,9 @@ Decision: that is a warning, not an error (the render is what the C++ integrator
 computes, for instance a reference of the native geometry alone); the warning names the
 integrator that sees the shapes. It is logged once per render, from :func:`mi.render`
 and from a direct ``integrator.render(scene, sensor)`` call alike. C++ wrappers such as
-``moment`` are judged by the integrators they hold.
+``moment`` are judged by the integrators they hold. Mitsuba's projective integrators
+(``prb_projective``, ``direct_projective``) see the shapes, but their silhouette sampling
+does not: they get a warning that gradients hold interior terms only.
 """
 import functools
 import inspect
@@ -79,12 +81,19 @@ def check_integrator(scene, integrator=None):
     if integrator is None:
         integrator = scene.integrator()
     blind = [] if integrator is None else blind_integrators(integrator)
-    if not blind:
+    projective = integrator is not None and any(c.__name__ == "PSIntegrator" for c in type(integrator).__mro__)
+    if not (blind or projective):
         return True
     shapes = tracing.algebraic_shapes(scene)
     if not shapes:
         return True
     names = ", ".join(shape.id() or "<unnamed>" for shape in shapes)
+    if projective:
+        mi.Log(mi.LogLevel.Warn,
+               f"mitsuba_algebraic: the projective integrator {type(integrator).__name__} renders the "
+               f"'algebraic' shape(s) ({names}), but its silhouette (boundary) sampling does not know them: "
+               f"gradients hold the interior terms only (as with 'prb').")
+        return True
     instead = "; ".join(f"instead of {n} use {EQUIVALENTS.get(n, 'a Python integrator')}" for n in blind)
     mi.Log(mi.LogLevel.Warn,
            f"mitsuba_algebraic: the scene holds {len(shapes)} 'algebraic' shape(s) ({names}) that the "

@@ -15,6 +15,7 @@ import sys
 
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
 from . import shape_groups
 
@@ -116,10 +117,26 @@ def _not_algebraic(pi, shapes):
     Embree never reports the zero-area triangle (tests/test_tracing.py checks it);
     this guards against backends that might.
     """
-    keep = mi.Bool(True)
-    for shape in shapes:
-        keep &= pi.shape != mi.ShapePtr(shape)
-    return keep
+    return _algebraic_index(pi, shapes, True) == 0
+
+
+def _registry_id(shape):
+    """Dr.Jit's registry id of ``shape`` (what a ``ShapePtr`` array holds), as an int."""
+    return int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+
+
+def _algebraic_index(pi, shapes, active):
+    """Per lane: 1 + the index in ``shapes`` of the algebraic shape ``pi`` hit, 0 elsewhere.
+
+    One gather from a table indexed by registry id, so the cost per lane does not grow
+    with the number of shapes.
+    """
+    ids = [_registry_id(shape) for shape in shapes]
+    table = np.zeros(max(ids) + 1, dtype=np.uint32)
+    table[ids] = np.arange(1, len(ids) + 1, dtype=np.uint32)
+    raw = dr.reinterpret_array(mi.UInt32, pi.shape)
+    inside = mi.Bool(active) & (raw < len(table))
+    return dr.gather(mi.UInt32, mi.UInt32(table), raw, inside)
 
 
 def ray_intersect_preliminary(scene, ray, shapes, coherent=False, active=True):
@@ -167,14 +184,6 @@ def ray_intersect_preliminary(scene, ray, shapes, coherent=False, active=True):
 def _groups(shapes):
     groups = getattr(shapes, "groups", None)
     return groups if groups is not None else shape_groups.groups(shapes, _world_boxes(shapes))
-
-
-def _algebraic_index(pi, shapes, active):
-    """Per lane: 1 + the index in ``shapes`` of the algebraic shape ``pi`` hit, 0 elsewhere."""
-    index = mi.UInt32(0)
-    for i, shape in enumerate(shapes):
-        index[active & (pi.shape == mi.ShapePtr(shape))] = i + 1
-    return index
 
 
 def compute_surface_interaction(pi, ray, shapes, ray_flags=mi.RayFlags.All, active=True):

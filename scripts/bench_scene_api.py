@@ -22,7 +22,8 @@ spheres of the same layout (Mitsuba's ``sphere``) as the reference of "the work 
 
 Usage::
 
-    python3 scripts/bench_scene_api.py                 # both parts, writes results/scene_api/
+    python3 scripts/bench_scene_api.py                 # both parts: results/scene_api/{overhead,shapes}.json
+    python3 scripts/bench_scene_api.py --skip shapes --reps 9   # the overhead only
     python3 scripts/bench_scene_api.py --counts 1 20   # fewer shapes
 """
 import argparse
@@ -146,18 +147,24 @@ def main():
     parser.add_argument("--skip", choices=("overhead", "shapes"), default=None)
     args = parser.parse_args()
     RESULTS.mkdir(parents=True, exist_ok=True)
-    out = {"args": vars(args)}
     if args.skip != "overhead":
+        out = {"args": vars(args)}
         print("overhead on a scene without algebraic shapes (none alive in the process):", flush=True)
         out["overhead_alone"] = overhead(args.res, args.spp, args.reps, ("path", "prb", "prbvolpath"))
         other = grid_scene(1, "algebraic", 8)  # kept alive during the next measurement
         print("... while another scene holds an algebraic shape:", flush=True)
         out["overhead_with_other_scene"] = overhead(args.res, args.spp, args.reps, ("path", "prb", "prbvolpath"))
         del other
+        write(out, "overhead.json")
     if args.skip != "shapes":
+        out = {"args": vars(args)}
         print("cost versus the number of shapes:", flush=True)
         out["shapes"] = shape_counts(args.counts, args.res, args.spp, args.reps, ("prb", "algebraic_path"))
-    path = RESULTS / "bench_scene_api.json"
+        write(out, "shapes.json")
+
+
+def write(out, name):
+    path = RESULTS / name
     path.write_text(json.dumps(out, indent=1))
     print(f"wrote {path}")
 

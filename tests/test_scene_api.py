@@ -129,6 +129,32 @@ def test_interaction_fields_match_the_shapes_own_method():
     assert np.allclose(np.array(si.p)[:, elsewhere], np.array(native.p)[:, elsewhere], atol=1e-5)
 
 
+def test_every_overload_of_the_scene_queries_sees_the_shape():
+    # The positional layouts of Mitsuba 3.9.1's overloads, and keywords.
+    scene = sphere_scene(algebraic_sphere(DIFFUSE), mirror=False)
+    shape = tracing.algebraic_shapes(scene)[0]
+    ray = mi.Ray3f(mi.Point3f(0, 0, 5), mi.Vector3f(0, 0, -1))
+    on = mi.Bool(True)
+    flags = mi.RayFlags.All
+    for si in (scene.ray_intersect(ray), scene.ray_intersect(ray, on), scene.ray_intersect(ray, active=on),
+               scene.ray_intersect(ray, flags, False), scene.ray_intersect(ray, flags, False, on),
+               scene.ray_intersect(ray, flags, False, False, 0, 0, on),
+               scene.ray_intersect(ray, ray_flags=flags, coherent=True, active=on)):
+        assert np.allclose(np.array(si.t), 4.0, atol=1e-4) and np.array(si.shape == mi.ShapePtr(shape)).all()
+    for pi in (scene.ray_intersect_preliminary(ray), scene.ray_intersect_preliminary(ray, True),
+               scene.ray_intersect_preliminary(ray, True, on),
+               scene.ray_intersect_preliminary(ray, True, False, 0, 0, on),
+               scene.ray_intersect_preliminary(ray, coherent=False, reorder=False, active=on)):
+        assert np.allclose(np.array(pi.t), 4.0, atol=1e-4) and np.array(pi.shape == mi.ShapePtr(shape)).all()
+    for hit in (scene.ray_test(ray), scene.ray_test(ray, on), scene.ray_test(ray, False, on),
+                scene.ray_test(ray, active=on)):
+        assert np.array(hit).all()
+    off = mi.Bool(False)
+    assert not np.array(scene.ray_test(ray, off)).any()
+    assert not np.array(scene.ray_intersect(ray, flags, False, off).is_valid()).any()
+    assert not np.array(scene.ray_intersect_preliminary(ray, False, off).is_valid()).any()
+
+
 # --------------------------------------------------------------------------- invisible elsewhere
 
 @pytest.mark.parametrize("integrator", ["path", "prb", "algebraic_path"])
@@ -187,8 +213,15 @@ def hits_per_shape(scene):
 
 
 @pytest.mark.parametrize("bsdf", ['<bsdf type="diffuse"/>', '<ref id="shared"/>'])
-def test_two_algebraic_shapes_with_identical_bsdfs_survive_xml_loading(bsdf):
-    scene = mi.load_string(TWO_SPHERES_XML.format(shapes=xml_sphere(-1.5, bsdf) + xml_sphere(1.5, bsdf)))
+@pytest.mark.parametrize("loader", ["load_string", "load_file"])
+def test_two_algebraic_shapes_with_identical_bsdfs_survive_xml_loading(bsdf, loader, tmp_path):
+    # load_file is the CLI's loader (mitsuba-algebraic render).
+    xml = TWO_SPHERES_XML.format(shapes=xml_sphere(-1.5, bsdf) + xml_sphere(1.5, bsdf))
+    if loader == "load_file":
+        (tmp_path / "two.xml").write_text(xml)
+        scene = mi.load_file(str(tmp_path / "two.xml"))
+    else:
+        scene = mi.load_string(xml)
     hits = hits_per_shape(scene)
     # Each unit sphere covers π / 7² of the 7×7 window: ~262 of 4096 rays.
     assert len(hits) == 2 and all(240 < h < 290 for h in hits)
