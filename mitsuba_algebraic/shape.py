@@ -4,7 +4,7 @@ On Mitsuba 3.9.1 ``mi.Shape`` cannot be subclassed from Python, but ``mi.Mesh`` 
 is therefore a mesh holding a single zero-area triangle (so Mitsuba's own ray tracing never
 reports it, while the scene still has a valid acceleration structure and a bounding box that
 covers the shape). The actual geometry is intersected by :func:`mitsuba_algebraic.intersect.intersect`
-in object space; only this package's integrators (``algebraic_path``, ``algebraic_aov``) call it.
+in object space; integrators written in Python reach it through :mod:`mitsuba_algebraic.scene_api`.
 """
 import math
 import weakref
@@ -160,8 +160,9 @@ class AlgebraicShape(mi.Mesh):
     def __init__(self, props):
         name = props.id() or "algebraic"
         if not dr.is_jit_v(mi.Float):
+            jit = [v for v in mi.variants() if v.startswith(settings.JIT_VARIANT_PREFIXES)]
             raise ValueError(f"algebraic shape: the active variant {mi.variant()!r} is not supported; use a JIT "
-                             f"variant: {', '.join(v for v in mi.variants() if v.startswith(settings.JIT_VARIANT_PREFIXES))}")
+                             f"variant: {', '.join(jit)}")
         self._check_properties(props)
         mi.Mesh.__init__(self, name, 3, 1, props)
         self.add_attribute(KEEP_ATTRIBUTE, 1, [1.0])

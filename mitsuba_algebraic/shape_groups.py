@@ -6,14 +6,16 @@ grow with their number. Shapes that differ only in ``to_world`` (and BSDF, norma
 orientation, id) need one copy: a symbolic loop over the group's shapes gathers each one's
 world-to-object transform and world box from arrays, and each ray runs the shared
 intersection only for the shapes whose box it meets before its nearest hit so far (it skips
-to the next such box with slab tests alone). The code is traced once per group, whatever
-its size; a ray's cost is one slab test per shape plus one root search per box it meets.
+to the next such box with slab tests alone, whole clusters of ~sqrt(n) neighbouring shapes at a
+time where it misses their union box). The code is traced once per group, whatever
+its size; a ray's cost is about 2 sqrt(n) slab tests plus one root search per box it meets.
 
 Two surfaces are the same if their terms and their values at fixed points agree (so named
 parameters with different values never share a group); the method and the object box must
 be equal. A group of one shape goes through the shape's own ``ray_intersect_preliminary`` /
 ``ray_test``.
 """
+import math
 import weakref
 
 import drjit as dr
@@ -44,6 +46,17 @@ def slab_lanes(lo, hi, ray, tmax, active):
     # Axis-parallel rays: inside the slab, or no hit (as Mitsuba's BoundingBox::ray_intersect).
     parallel_ok = dr.all((d != 0) | ((o > lo) & (o < hi)))
     return active & parallel_ok & (t_far >= t_near) & (t_far >= 0) & (t_near <= tmax)
+
+
+def _morton_order(centres):
+    """Indices sorting ``centres`` (n × 3) along a Morton (Z-order) curve of their bounding box."""
+    lo, hi = centres.min(axis=0), centres.max(axis=0)
+    cells = ((centres - lo) / np.where(hi > lo, hi - lo, 1.0) * 1023).astype(np.uint64)
+    code = np.zeros(len(centres), dtype=np.uint64)
+    for bit in range(10):
+        for axis in range(3):
+            code |= ((cells[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return np.argsort(code, kind="stable")
 
 
 def _surface_key(shape):
@@ -101,15 +114,26 @@ class Group:
     """
 
     def __init__(self, shapes, boxes):
-        self.shapes = list(shapes)
+        corners = np.array([list(lo) + list(hi) for lo, hi in boxes], dtype=np.float64)
+        # Spatial order (Morton code of the box centres), so consecutive shapes form compact clusters.
+        order = _morton_order(0.5 * (corners[:, :3] + corners[:, 3:]))
+        self.shapes = [shapes[i] for i in order]
+        self.boxes = [boxes[i] for i in order]
+        corners = corners[order]
         first = self.shapes[0]
         self.surface, self.method = first.surface, first.method
         self.bbox_min, self.bbox_max = tuple(first.bbox_min), tuple(first.bbox_max)
-        self.boxes = boxes
         rows = np.array([to_object_rows(shape) for shape in self.shapes])
         self._rows = [mi.Float(rows[:, c]) for c in range(12)]
-        corners = np.array([list(lo) + list(hi) for lo, hi in boxes])
         self._corners = [mi.Float(corners[:, c]) for c in range(6)]
+        # Clusters of ~sqrt(n) consecutive shapes with their union boxes: a ray skips a missed
+        # cluster with one slab test (about 2 sqrt(n) tests per ray instead of n).
+        n = len(self.shapes)
+        self.cluster_size = max(1, math.isqrt(n - 1) + 1) if n > 1 else 1
+        starts = range(0, n, self.cluster_size)
+        union = np.array([np.concatenate([corners[s:s + self.cluster_size, :3].min(axis=0),
+                                          corners[s:s + self.cluster_size, 3:].max(axis=0)]) for s in starts])
+        self._cluster_corners = [mi.Float(union[:, c]) for c in range(6)]
         self._pointers = mi.ShapePtr(self.shapes)
 
     def _gathered(self, k):
@@ -131,6 +155,10 @@ class Group:
         lo, hi, _ = self._gathered(k)
         return slab_lanes(lo, hi, ray, dr.minimum(ray.maxt, t_best), active)
 
+    def _cluster_hit(self, c, ray, t_best, active):
+        box = [dr.gather(mi.Float, corner, c) for corner in self._cluster_corners]
+        return slab_lanes(mi.Vector3f(*box[:3]), mi.Vector3f(*box[3:]), ray, dr.minimum(ray.maxt, t_best), active)
+
     def _loop(self, ray, t_best, active, any_hit):
         """Symbolic loop over the shapes: nearest hit (or, with ``any_hit``, occlusion).
 
@@ -142,9 +170,15 @@ class Group:
         width = dr.width(ray)
         last = n - 1
 
+        size = self.cluster_size
+
         def skip(k, t_best, lanes):
             def step(k):
-                return (k + 1,)
+                # At a cluster's first shape (whose own box was missed), a missed cluster is
+                # skipped whole; a shape's box lies inside its cluster's box.
+                cluster = k // size
+                jump = (k % size == 0) & ~self._cluster_hit(cluster, ray, t_best, lanes)
+                return (dr.select(jump, (cluster + 1) * size, k + 1),)
             return dr.while_loop((k,), lambda k: lanes & (k < n) & ~self._box_hit(dr.minimum(k, last), ray,
                                                                                     t_best, lanes),
                                  step, labels=("k",), label="mitsuba_algebraic group: next box")[0]

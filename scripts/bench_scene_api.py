@@ -17,7 +17,7 @@ of a native floor and area light, scaled so that together they cover the same pa
 image whatever N (so the rays do the same work), rendered by ``prb`` and
 ``algebraic_path``. Reported per N: the first render's wall time minus a steady one
 (tracing + kernel compilation, with an empty kernel cache), the steady frame time (median),
-and the same for native
+their process CPU times (robust when other jobs share the cores), and the same for native
 spheres of the same layout (Mitsuba's ``sphere``) as the reference of "the work the rays do".
 
 Usage::
@@ -51,11 +51,14 @@ from mitsuba_algebraic import scene_api  # noqa: E402
 RESULTS = pathlib.Path(__file__).resolve().parent.parent / "results" / "scene_api"
 
 
-def timed_render(scene, integrator, spp, seed=0):
-    start = time.perf_counter()
+def timed_render(scene, integrator, spp, seed=0, cpu=None):
+    """Wall time of one render (and its image); appends the process CPU time to ``cpu``."""
+    start, start_cpu = time.perf_counter(), time.process_time()
     image = mi.render(scene, integrator=integrator, spp=spp, seed=seed)
     dr.eval(image)
     dr.sync_thread()
+    if cpu is not None:
+        cpu.append(time.process_time() - start_cpu)
     return time.perf_counter() - start, np.array(image)
 
 
@@ -127,13 +130,17 @@ def shape_counts(counts, res, spp, reps, integrators):
             for name in integrators:
                 integrator = mi.load_dict({"type": name, "max_depth": 3})
                 dr.flush_kernel_cache()
-                first, _ = timed_render(scene, integrator, spp)
-                steady = statistics.median(timed_render(scene, integrator, spp, seed=s)[0]
+                first_cpu, cpu = [], []
+                first, _ = timed_render(scene, integrator, spp, cpu=first_cpu)
+                steady = statistics.median(timed_render(scene, integrator, spp, seed=s, cpu=cpu)[0]
                                            for s in range(1, reps + 1))
+                steady_cpu = statistics.median(cpu)
                 rows.append({"shapes": n, "kind": kind, "integrator": name, "first_s": first,
-                             "steady_s": steady, "compile_s": first - steady})
+                             "steady_s": steady, "compile_s": first - steady, "steady_cpu_s": steady_cpu,
+                             "compile_cpu_s": first_cpu[0] - steady_cpu})
                 print(f"  N={n:4d} {kind:9s} {name:15s} first {first:7.2f} s  steady {steady * 1e3:8.1f} ms  "
-                      f"compile ~{first - steady:6.2f} s", flush=True)
+                      f"compile ~{first - steady:6.2f} s  (CPU: steady {steady_cpu * 1e3:8.1f} ms, "
+                      f"compile {first_cpu[0] - steady_cpu:6.2f} s)", flush=True)
             del scene
     return rows
 

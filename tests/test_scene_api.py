@@ -54,6 +54,24 @@ def test_python_integrator_renders_algebraic_sphere_like_native(integrator):
     assert_blocks_agree(native, integrator, ours, integrator, spp=64)
 
 
+def test_prb_renders_several_algebraic_shapes_like_native_ones():
+    # Three spheres of one surface (traced as one group, tests/test_shape_groups.py) and the
+    # floor's shadows and mirror images of them; spp = 64 as above.
+    T = mi.ScalarTransform4f
+    places = {"sphere": T().translate([-1.2, -0.4, 0.3]).scale(0.6),
+              "second": T().translate([0.3, -0.5, -0.6]).scale(0.5),
+              "third": T().translate([1.4, -0.3, 0.4]).scale(0.7)}
+
+    def scene(make):
+        first, *others = places.items()
+        return sphere_scene(make(DIFFUSE, first[1]), extra={k: make(GLASS if k == "third" else DIFFUSE, v)
+                                                            for k, v in others})
+
+    ours = scene(algebraic_sphere)
+    assert [len(g.shapes) for g in tracing.algebraic_shapes(ours).groups] == [3]
+    assert_blocks_agree(scene(native_sphere), {"type": "prb"}, ours, {"type": "prb"}, spp=64)
+
+
 def test_sample_emitter_direction_with_visibility_sees_algebraic_shadows():
     # Points on the floor around the sphere, the same emitter samples in both scenes: the
     # visibility-tested weights and pdfs agree with those of the native sphere's scene.
