@@ -178,7 +178,7 @@ def test_every_overload_of_the_scene_queries_sees_the_shape():
 @pytest.mark.parametrize("integrator", ["path", "prb", "algebraic_path"])
 def test_scene_without_algebraic_shapes_renders_as_without_the_package(integrator):
     # Mitsuba's accumulation is not bitwise deterministic (identical renders differ by up to
-    # ~5e-7): 1e-5 relative is far below any change in the estimator.
+    # ~5e-7; measured here 0 to 1.2e-7): 1e-6 relative is far below any change in the estimator.
     scene = cornell_scene()
     ours = render(scene, {"type": integrator}, 16, seed=4)
     scene_api.uninstall()
@@ -186,7 +186,7 @@ def test_scene_without_algebraic_shapes_renders_as_without_the_package(integrato
         plain = render(scene, {"type": integrator}, 16, seed=4)
     finally:
         scene_api.install()
-    assert np.abs(ours - plain).max() <= 1e-5 * max(1.0, np.abs(plain).max())
+    assert np.abs(ours - plain).max() <= 1e-6 * max(1.0, np.abs(plain).max())
 
 
 def test_patched_methods_fall_through_to_mitsuba_without_algebraic_shapes(monkeypatch):

@@ -63,3 +63,18 @@ def test_grouped_shapes_intersect_like_native_spheres():
     assert np.mean(index[both] != index_ref[both]) < 0.005
     occluded = np.array(tracing.ray_test(ours, ray, shapes))
     assert np.mean(occluded != np.array(ref.ray_test(ray))) < 0.005
+
+
+def test_grouped_shape_moved_through_traverse_is_hit_where_it_now_is():
+    ours = mi.load_dict({"type": "scene", **spheres("algebraic", count=4)})
+    params = mi.traverse(ours)
+    T = mi.ScalarTransform4f
+    params["s2.to_world"] = mi.Transform4f(T().translate([0.0, 0.0, 4.0]).scale(0.5))
+    params.update()
+    native = spheres("native", count=4)
+    native["s2"]["to_world"] = T().translate([0.0, 0.0, 4.0]).scale(0.5)
+    ref = mi.load_dict({"type": "scene", **native})
+    ray = mi.Ray3f(mi.Point3f(0, 0, 10), mi.Vector3f(0, 0, -1))
+    pi = ours.ray_intersect_preliminary(ray)
+    assert np.allclose(np.array(pi.t), np.array(ref.ray_intersect_preliminary(ray).t), atol=T_TOL)
+    assert np.allclose(np.array(pi.t), 5.5, atol=T_TOL)
