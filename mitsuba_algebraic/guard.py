@@ -12,7 +12,7 @@ integrator that sees the shapes. It is logged once per render, from :func:`mi.re
 and from a direct ``integrator.render(scene, sensor)`` call alike. C++ wrappers such as
 ``moment`` are judged by the integrators they hold. Mitsuba's projective integrators
 (``prb_projective``, ``direct_projective``) see the shapes, but their silhouette sampling
-does not: they get a warning that gradients hold interior terms only.
+does not: they get a warning (once per integrator) that gradients hold interior terms only.
 """
 import functools
 import inspect
@@ -89,6 +89,10 @@ def check_integrator(scene, integrator=None):
         return True
     names = ", ".join(shape.id() or "<unnamed>" for shape in shapes)
     if projective:
+        # Once per integrator: an optimisation loop renders with it at every iteration.
+        if getattr(integrator, _MARKER, False):
+            return True
+        setattr(integrator, _MARKER, True)
         mi.Log(mi.LogLevel.Warn,
                f"mitsuba_algebraic: the projective integrator {type(integrator).__name__} renders the "
                f"'algebraic' shape(s) ({names}), but its silhouette (boundary) sampling does not know them: "

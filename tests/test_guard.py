@@ -99,5 +99,6 @@ def test_render_guard_is_installed_once_across_reloads():
 def test_projective_integrator_is_warned_that_silhouettes_are_not_sampled(log_messages):
     scene = small_scene({"type": "prb_projective"})
     assert guard.check_integrator(scene)
+    assert guard.check_integrator(scene)  # once per integrator
     found = [text for level, text in log_messages if level == mi.LogLevel.Warn and "silhouette" in text]
     assert len(found) == 1 and "blob" in found[0] and "interior terms" in found[0]
