@@ -32,7 +32,7 @@ _MARKER = "_mitsuba_algebraic_render_guard"
 EQUIVALENTS = {
     "PathIntegrator": "'algebraic_path' (or 'prb')",
     "VolumetricPathIntegrator": "'prbvolpath'",
-    "VolumetricMISPathIntegrator": "'prbvolpath'",
+    "VolpathMisIntegratorImpl": "'prbvolpath'",
     "DirectIntegrator": "'algebraic_path' with max_depth=2 (or 'prb' with max_depth=2)",
     "AOVIntegrator": "'algebraic_aov' (depth and normals)",
     "DepthIntegrator": "'algebraic_aov' (channel depth.T)",

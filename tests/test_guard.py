@@ -37,6 +37,7 @@ def warnings_about_algebraic(messages):
 @pytest.mark.parametrize("integrator, equivalent", [
     ({"type": "path"}, "'algebraic_path'"),
     ({"type": "volpath"}, "'prbvolpath'"),
+    ({"type": "volpathmis"}, "'prbvolpath'"),
     ({"type": "direct"}, "max_depth=2"),
     ({"type": "aov", "aovs": "dd:depth"}, "'algebraic_aov'"),
     ({"type": "depth"}, "'algebraic_aov'"),
