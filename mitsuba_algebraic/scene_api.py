@@ -23,7 +23,6 @@ import (``mitsuba_algebraic.register()`` after ``mi.set_variant``); idempotent.
 """
 import sys
 
-import drjit as dr
 import mitsuba as mi
 
 from . import tracing

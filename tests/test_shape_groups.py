@@ -3,11 +3,9 @@
 The reference is a scene of Mitsuba's native spheres with the same transforms; hit
 distances agree to the float32 root refinement (T_TOL as in tests/test_tracing.py).
 """
-import drjit as dr
 import mitsuba as mi
 import numpy as np
 
-from mitsuba_algebraic import shape_groups
 from mitsuba_algebraic import tracing
 
 import _rays

@@ -1,4 +1,4 @@
-"""Tests of ``mitsuba_algebraic.tracing``: merged scene queries, culling and the render guard.
+"""Tests of ``mitsuba_algebraic.tracing``: merged scene queries and culling.
 
 References are scenes in which Mitsuba's native ``sphere`` stands where the algebraic unit
 sphere is (same ``to_world``).
@@ -6,7 +6,6 @@ sphere is (same ``to_world``).
 import numpy as np
 import drjit as dr
 import mitsuba as mi
-import pytest
 
 from mitsuba_algebraic import tracing
 
