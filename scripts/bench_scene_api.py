@@ -20,6 +20,10 @@ image whatever N (so the rays do the same work), rendered by ``prb`` and
 their process CPU times (robust when other jobs share the cores), and the same for native
 spheres of the same layout (Mitsuba's ``sphere``) as the reference of "the work the rays do".
 
+Part 3 (with part 2), ``dispatch``: the CPU time of the full surface interaction of coherent
+camera rays through the ``dr.switch`` over the N shapes, against one direct call of one
+shape's method on all lanes.
+
 Usage::
 
     python3 scripts/bench_scene_api.py                 # both parts: results/scene_api/{overhead,shapes}.json
@@ -145,13 +149,50 @@ def shape_counts(counts, res, spp, reps, integrators):
     return rows
 
 
+def dispatch_cost(counts, res, reps):
+    """CPU time of the surface interaction of coherent camera rays (res² pixels) on the N-sphere
+    grid: through the ``dr.switch`` over the N shapes, and as one direct call of one shape's method
+    on all lanes (what a single target costs)."""
+    import functools
+    from mitsuba_algebraic import tracing
+    rows = []
+    for n in counts:
+        scene = grid_scene(n, "algebraic", res)
+        shapes = tracing.algebraic_shapes(scene)
+        pixel = np.arange(res * res)
+        sample = mi.Point2f((pixel % res + 0.5) / res, (pixel // res + 0.5) / res)
+        ray = mi.Ray3f(scene.sensors()[0].sample_ray(0.0, 0.5, sample, mi.Point2f(0.5))[0])
+        pi = scene.ray_intersect_preliminary(ray)
+        index = tracing._algebraic_index(pi, shapes, pi.is_valid())
+        dr.eval(pi, index)
+        calls = {"switch": lambda: dr.switch(index - 1, [functools.partial(tracing._shape_interaction, s)
+                                                         for s in shapes], ray, pi, mi.RayFlags.All, index > 0),
+                 "direct": lambda: shapes[0].compute_surface_interaction(ray, pi, mi.RayFlags.All, index > 0)}
+        row = {"shapes": n}
+        for name, call in calls.items():
+            times = []
+            for rep in range(reps + 1):
+                start = time.process_time()
+                si = call()
+                dr.eval(si)
+                dr.sync_thread()
+                if rep:  # the first call compiles
+                    times.append(time.process_time() - start)
+            row[f"{name}_cpu_s"] = statistics.median(times)
+        rows.append(row)
+        print(f"  N={n:4d} surface interaction: switch {row['switch_cpu_s'] * 1e3:7.1f} ms, "
+              f"one direct call {row['direct_cpu_s'] * 1e3:7.1f} ms (CPU)", flush=True)
+    return rows
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--res", type=int, default=128)
     parser.add_argument("--spp", type=int, default=8)
     parser.add_argument("--reps", type=int, default=5)
     parser.add_argument("--counts", type=int, nargs="+", default=[1, 20, 100])
-    parser.add_argument("--skip", choices=("overhead", "shapes"), default=None)
+    parser.add_argument("--skip", choices=("overhead", "shapes"), default=None,
+                        help="leave out one part (the dispatch measurement runs with the shapes part)")
     args = parser.parse_args()
     RESULTS.mkdir(parents=True, exist_ok=True)
     if args.skip != "overhead":
@@ -167,6 +208,8 @@ def main():
         out = {"args": vars(args)}
         print("cost versus the number of shapes:", flush=True)
         out["shapes"] = shape_counts(args.counts, args.res, args.spp, args.reps, ("prb", "algebraic_path"))
+        print("surface interaction dispatch:", flush=True)
+        out["dispatch"] = dispatch_cost(args.counts, 2 * args.res, args.reps)
         write(out, "shapes.json")
 
 
