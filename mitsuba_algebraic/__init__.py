@@ -5,8 +5,10 @@ importable without a Mitsuba variant. The Mitsuba plugins (shape ``algebraic``,
 integrators ``algebraic_path`` and ``algebraic_aov``), the scene API that lets Mitsuba's
 Python integrators see algebraic shapes (:mod:`.scene_api`), the load check
 (:mod:`.loading`) and the render guard (:mod:`.guard`) are installed for the active
-variant on import; call :func:`register` again after ``mi.set_variant``.
+variant on import, and again by every ``mi.set_variant(...)`` (wrapped to call
+:func:`register`); after a variant change by other means, call :func:`register`.
 """
+import functools
 import importlib
 
 import mitsuba as mi
@@ -58,5 +60,28 @@ def register():
     _registered_variant = variant
 
 
+_SET_VARIANT_HOOK = "_mitsuba_algebraic_registers"
+
+
+def _install_set_variant_hook():
+    """Make ``mi.set_variant(...)`` also call :func:`register` (idempotent).
+
+    Switching variants in one process then needs nothing more; a switch that does not go
+    through ``mi.set_variant`` (e.g. ``mi.variant_context``) still needs ``register()``.
+    """
+    set_variant = mi.set_variant
+    if getattr(set_variant, _SET_VARIANT_HOOK, False):
+        return
+
+    @functools.wraps(set_variant)
+    def set_variant_and_register(*args, **kwargs):
+        set_variant(*args, **kwargs)
+        register()
+
+    setattr(set_variant_and_register, _SET_VARIANT_HOOK, True)
+    mi.set_variant = set_variant_and_register
+
+
+_install_set_variant_hook()
 if mi.variant() is not None:
     register()

@@ -276,7 +276,6 @@ def test_scalar_variant_is_refused_naming_the_supported_ones():
     import mitsuba_algebraic
     try:
         mi.set_variant("scalar_rgb")
-        mitsuba_algebraic.register()
         with pytest.raises(Exception, match="'scalar_rgb' is not supported.*llvm_ad_rgb"):
             mi.load_dict(algebraic_sphere(DIFFUSE))
     finally:
@@ -289,8 +288,9 @@ def test_switching_variants_in_one_process_renders_in_each():
     means = {}
     try:
         for variant in ("llvm_ad_mono", "llvm_ad_rgb"):
+            # mi.set_variant is wrapped to call mitsuba_algebraic.register() (an explicit call,
+            # as the README also allows, is then a no-op).
             mi.set_variant(variant)
-            mitsuba_algebraic.register()
             scene = sphere_scene(algebraic_sphere(DIFFUSE))
             for integrator in ("algebraic_path", "prb"):
                 image = np.array(mi.render(scene, integrator=mi.load_dict({"type": integrator}), spp=4))
