@@ -6,7 +6,6 @@
   back-substitution with the factors baked in as Python floats (so a Dr.Jit trace sees them as
   literals and Python loops over coefficients unroll at trace time).
 * :func:`barycentric_weights` — Chebyshev–Lobatto weights for the barycentric formula.
-* :func:`to_unit` / :func:`from_unit` — the affine map between a segment ``[a, b]`` and ``[0, 1]``.
 * :func:`fma`, :func:`select` — tiny helpers so the same code runs on Dr.Jit arrays and on numpy.
 
 Every function taking coefficient or value lists accepts lists of Dr.Jit Floats (any backend,
@@ -159,12 +158,3 @@ def solve_qr(factors, values):
         c[i] = acc if r[i][i] == 1.0 else (-acc if r[i][i] == -1.0 else acc / r[i][i])
     return c
 
-
-def from_unit(s, a, b):
-    """Map segment-local ``s`` in ``[0, 1]`` to ``t = a + s (b - a)``."""
-    return fma(s, b - a, a)
-
-
-def to_unit(t, a, b):
-    """Map ``t`` in ``[a, b]`` to segment-local ``s = (t - a) / (b - a)``."""
-    return (t - a) / (b - a)

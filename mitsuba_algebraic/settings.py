@@ -17,7 +17,7 @@ DEFAULT_SEGMENT_LENGTH = 1.0
 #: Default maximum number of segments per ray for ``segments="uniform"`` (the paper's 10).
 DEFAULT_MAX_SEGMENTS = 10
 
-# --- shape.py (SHAPE) ---------------------------------------------------------------------
+# --- shape.py (PLUGIN) --------------------------------------------------------------------
 
 #: Below this |n·r̂| (unit normal vs. unit radial direction from the region centre) the uv tangents
 #: of the spherical parameterisation are projected orthogonally onto the tangent plane instead of
@@ -78,7 +78,7 @@ COMPARE_FIGURE_DPI = 110
 #: Smallest image side compared: scikit-image's SSIM uses a 7x7 window.
 COMPARE_MIN_SIZE = 7
 
-# engine -----------------------------------------------------------------------------------
+# --- march.py, segments.py (INTERSECT) ------------------------------------------------------
 
 #: Illinois (modified regula falsi) iterations that refine a root inside the march step where
 #: the sign change was found. From a 0.005 bracket, 8 iterations reach float32 resolution on
@@ -100,7 +100,7 @@ CLI_MAX_LANES_PER_PASS = 1 << 21
 #: The CLI renders in about this many passes (fewer if spp is smaller) to show progress.
 CLI_PROGRESS_PASSES = 8
 
-# --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
+# --- isolate/ (ISOLATE): certified first-root isolation, adaptive segments -----------------
 
 #: Deepest de Casteljau midpoint-subdivision level per fitted segment (dyadic intervals of width
 #: 2^-depth of the segment). A node that reaches it without being certified empty or isolated is
@@ -141,12 +141,6 @@ ADAPTIVE_MAX_FITS = 64
 #: failures near silhouettes).
 ADAPTIVE_GROW = 2
 
-#: Fit, subdivide and refine in float64 (f itself is still sampled in float32). On rays the
-#: bound is dominated by f's own sample error either way, so float32 (faster: the search is
-#: latency-bound) is the default; float64 only matters when the samples are far more accurate
-#: than f's float32 evaluation (e.g. exact input polynomials).
-ISOLATE_DOUBLE = False
-
 #: Precision of the samples of f. ``"float64"``: on every segment the point, f and its error
 #: bound (``"relative"``'s, with u = 2^-53) are computed in float64 and fitted in float64; only
 #: the Bernstein coefficients are rounded to float32 for the search, a perturbation of the
@@ -177,7 +171,7 @@ MESH_PEER_CHUNK = 1 << 21
 #: Seconds between RSS samples while a mesh is built (peak-memory estimate).
 MESH_PEER_RSS_POLL = 0.01
 
-# --- parser (SURFACES) ------------------------------------------------------------------------
+# --- parser.py (SURFACES) ---------------------------------------------------------------------
 
 #: Longest accepted equation text, in characters (hostile-input guard).
 PARSER_MAX_LENGTH = 100_000
@@ -190,7 +184,7 @@ PARSER_MAX_NESTING = 64
 #: admitting any single dense power such as (x+y+z+1)^24 (about 190 000 products).
 PARSER_MAX_WORK = 300_000
 
-# --- integrator (INTEGRATOR) ------------------------------------------------------------------
+# --- integrator.py (PLUGIN) -------------------------------------------------------------------
 
 #: Defaults of ``algebraic_path``, those of Mitsuba's ``path`` (-1 = infinite depth).
 PATH_MAX_DEPTH = -1

@@ -1,4 +1,4 @@
-"""Tests of the certified first-root isolator and of adaptive segments (``isolate.py``).
+"""Tests of the certified first-root isolator and of adaptive segments (``mitsuba_algebraic.isolate``).
 
 References are independent of the code under test: polynomials are built from known roots or
 random coefficients in float64 with numpy (``numpy.polynomial``), ray hits come from the float64
@@ -16,8 +16,8 @@ MODES = ("single", "uniform", "adaptive")
 
 
 def _fit_float32(poly64_values, double=False):
-    """Round float64 samples to float32 and fit them (in float64 if ``double``, like
-    ``settings.ISOLATE_DOUBLE``); the value error is the true rounding."""
+    """Round float64 samples to float32 and fit them (in float64 if ``double``: the fit and the
+    search are precision-generic); the value error is the true rounding."""
     vals32 = poly64_values.astype(np.float32)
     err = np.abs(vals32.astype(np.float64) - poly64_values).max(axis=0)
     Float = mi.Float64 if double else mi.Float
@@ -86,15 +86,15 @@ def test_certified_empty_never_discards_a_sign_changing_root():
     # Odd number of roots in [0, 1] <=> sign change between p(0) and p(1); any simple root inside
     # changes sign (all roots here are simple).
     has_root = inside.any(axis=1)
-    assert not np.any((status == isolate.EMPTY) & has_root)
+    assert not np.any((status == isolate.Status.EMPTY) & has_root)
     # A possible root is never reported after the first true root (everything left of it was
     # certified empty; 1e-6 covers the ulp-size node overlaps).
     first = np.where(inside, roots, np.inf).min(axis=1)
-    possible = status == isolate.POSSIBLE
+    possible = status == isolate.Status.POSSIBLE
     assert np.all(s[possible] <= first[possible] + 1e-6)
     # Certified roots are the first one. The tolerance: a float32 value error e moves a root of
     # a cluster of width w by about e / |p'| ~ e / w; 2e-3 covers the 1e-6 clusters.
-    found = status == isolate.ROOT
+    found = status == isolate.Status.ROOT
     assert np.all(np.abs(s[found] - first[found]) < 2e-3)
     assert np.median(np.abs(s[found] - first[found])) < 1e-6
 
@@ -110,8 +110,8 @@ def test_random_coefficient_polynomials_agree_with_numpy_roots():
     s, status = s.numpy(), status.numpy()
     firsts = np.array([(_real_roots_in_unit(c)[:1].tolist() or [np.inf])[0] for c in mono])
     has = np.isfinite(firsts)
-    assert not np.any((status == isolate.EMPTY) & has)
-    found = (status == isolate.ROOT) & has
+    assert not np.any((status == isolate.Status.EMPTY) & has)
+    found = (status == isolate.Status.ROOT) & has
     # Float32 accuracy: the polynomials are O(1) on [0, 1], so the root error is ~u / |p'|.
     err_s = np.abs(s[found] - firsts[found])
     assert np.quantile(err_s, 0.99) < 1e-4 and np.median(err_s) < 1e-6
@@ -136,8 +136,8 @@ def test_two_roots_closer_than_the_march_step_are_resolved(double):
     s, status = s.numpy(), status.numpy()
     # Never missed; an isolated pair returns its first root; a node that cannot be resolved above
     # the error bound is a possible root, reported at its left end: never after the first root.
-    assert np.all(status != isolate.EMPTY)
-    root = status == isolate.ROOT
+    assert np.all(status != isolate.Status.EMPTY)
+    root = status == isolate.Status.ROOT
     np.testing.assert_allclose(s[root], a[root], atol=1e-5)
     assert np.all(s[~root] <= a[~root] + 1e-6) and np.all(s[~root] > a[~root] - 0.05)
     # Between the roots |p| ~ 10 (delta/2)^2 ~ 1e-5. A float64 search is limited only by the
@@ -241,11 +241,18 @@ def test_stats_count_the_work():
     surface = presets.get("barth_sextic")
     origin, direction = _random_rays(surface.bbox, 500, np.random.default_rng(2))
     o, d, t_near, t_far, valid = _clipped(surface, origin, direction)
-    _, hit, stats = isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive", stats=True)
-    fits = stats["fits"].numpy()
+    t, hit, stats = isolate.first_hit_counted(surface, o, d, t_near, t_far, valid, "adaptive")
+    fits = stats.fits.numpy()
     assert np.all(fits[valid.numpy()] >= 1)
-    np.testing.assert_array_equal(stats["f_evals"].numpy(), fits * (surface.degree + 1))
-    assert np.all(stats["splits"].numpy() >= fits)
+    np.testing.assert_array_equal(stats.f_evals.numpy(), fits * (surface.degree + 1))
+    assert np.all(stats.splits.numpy() >= fits)
+    # Every isolated hit is refined (at least one evaluation), misses are not.
+    bern = stats.bern_evals.numpy()
+    assert np.all(bern[~hit.numpy()] == 0) and np.median(bern[hit.numpy()]) >= 1
+    # Counting does not change the answer.
+    t_plain, hit_plain = isolate.first_hit(surface, o, d, t_near, t_far, valid, "adaptive")
+    np.testing.assert_array_equal(t.numpy(), t_plain.numpy())
+    np.testing.assert_array_equal(hit.numpy(), hit_plain.numpy())
 
 
 def test_unknown_segment_mode_error_bound_and_precision_are_rejected():

@@ -1,5 +1,5 @@
-"""polyutils: Chebyshev–Lobatto nodes, barycentric weights, QR precompute + back-substitution,
-interval maps; and the shared Basis behaviour (basis.get) over all four bases."""
+"""polyutils: Chebyshev–Lobatto nodes, barycentric weights, QR precompute + back-substitution;
+and the shared Basis behaviour (basis.get) over all four bases."""
 import numpy as np
 import mitsuba as mi
 import pytest
@@ -69,12 +69,6 @@ def test_solve_qr_solves_the_system_on_numpy_and_drjit(variant, n):
 def test_solve_qr_rejects_wrong_number_of_values():
     with pytest.raises(ValueError, match="expected 4 values"):
         polyutils.solve_qr(polyutils.qr_factors(monomial.mono_basis_matrix, 3), [1.0, 2.0])
-
-
-def test_interval_maps_round_trip():
-    t = np.array([2.0, 2.5, 5.0])
-    s = polyutils.to_unit(t, 2.0, 5.0)
-    assert np.allclose(s, [0.0, 1.0 / 6.0, 1.0]) and np.allclose(polyutils.from_unit(s, 2.0, 5.0), t)
 
 
 def test_every_basis_fits_and_evaluates_through_the_class(fitted_basis):
