@@ -40,6 +40,7 @@ have to locate the roots.
 import numpy as np
 
 from . import settings
+from .rays import to_numpy
 
 
 def clip_to_box(o, d, tmax, bbox_min, bbox_max):
@@ -503,9 +504,7 @@ def camera_rays(sensor):
     idx = dr.arange(mi.UInt32, w * h)
     pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
     ray, _ = sensor.sample_ray(0.0, 0.0, pos, mi.Point2f(0.5, 0.5))
-    o = np.array(ray.o, dtype=np.float64).T.reshape(-1, 3)
-    d = np.array(ray.d, dtype=np.float64).T.reshape(-1, 3)
-    return o, d
+    return to_numpy(ray.o), to_numpy(ray.d)
 
 
 def film_shape(sensor):

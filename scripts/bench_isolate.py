@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the certified isolator (issue 5) against the paper's marching methods.
+"""Benchmark of the certified isolator against the paper's marching methods.
 
 Primary rays of a fixed pinhole camera that sees the whole surface (default: the Barth sextic)
 are intersected, in ONE run, by
@@ -12,8 +12,9 @@ are intersected, in ONE run, by
 * optionally (``--mesh RES``) the alternative users have today: a marching-cubes mesh at
   ``RES^3`` traced by Mitsuba (``mesh_peer``), with its build time reported separately.
 
-Each method runs once untimed (kernel compilation), then in ``--reps`` round-robin rounds (each
-round calls every method once, so load changes on a shared machine hit all alike); a timed call is
+Each method runs once untimed (kernel compilation), then in ``--reps`` round-robin rounds
+(``mitsuba_algebraic.timing.round_robin``: each round calls every method once, so load changes on a
+shared machine hit all alike); a timed call is
 ``dr.eval`` + ``dr.sync_thread`` around the intersection, so Python tracing is included (as in a
 render). Reported: median and best wall time, the process CPU time of the best call (robust when
 other jobs share the cores), ratios to ``direct``, hit/miss agreement and median
@@ -29,7 +30,6 @@ Usage::
 import argparse
 import json
 import math
-import statistics
 import time
 
 import drjit as dr
@@ -58,29 +58,6 @@ def camera_rays(bbox, width, height, fov_deg=40.0):
     o = vec(eye) + 0.0 * d
     dr.eval(o, d)
     return o, d
-
-
-def _run_once(fn):
-    """``(t, hit, wall seconds, process CPU seconds)`` of one evaluated, synchronised call."""
-    start, cpu = time.perf_counter(), time.process_time()
-    t, hit = fn()
-    dr.eval(t, hit)
-    dr.sync_thread()
-    return t, hit, time.perf_counter() - start, time.process_time() - cpu
-
-
-def _timed_rounds(fns, reps):
-    """One untimed call of each function (compilation), then ``reps`` rounds that call every
-    function once, so load changes on a shared machine hit all alike. Returns per function its
-    ``(t, hit)`` and lists of wall and CPU seconds."""
-    outputs = [_run_once(fn)[:2] for fn in fns]
-    walls, cpus = [[] for _ in fns], [[] for _ in fns]
-    for _ in range(reps):
-        for i, fn in enumerate(fns):
-            *_, wall, cpu = _run_once(fn)
-            walls[i].append(wall)
-            cpus[i].append(cpu)
-    return outputs, walls, cpus
 
 
 def _march_work(surface, method, t, hit, t_near, t_far, valid, length_scale):
@@ -121,7 +98,7 @@ def main():
     args = ap.parse_args()
 
     mi.set_variant(args.variant)
-    from mitsuba_algebraic import intersect, isolate, mesh_peer, presets, reference, segments, settings
+    from mitsuba_algebraic import intersect, isolate, mesh_peer, presets, rays, reference, segments, settings, timing
     from mitsuba_algebraic import methods as options
 
     width, height = (1920, 1080) if args.full else (480, 270)
@@ -165,26 +142,25 @@ def main():
     nvalid = valid.numpy()
     sub = np.sort(rng.choice(width * height, min(args.reference_rays, width * height), replace=False))
     if args.reference_rays:
-        on, dn = np.stack([c.numpy() for c in o], 1)[sub], np.stack([c.numpy() for c in d], 1)[sub]
+        on, dn = rays.to_numpy(o)[sub], rays.to_numpy(d)[sub]
         start = time.perf_counter()
-        t_ref, hit_ref = reference.reference_intersect(surface, on.astype(np.float64), dn.astype(np.float64))
+        t_ref, hit_ref = reference.reference_intersect(surface, on, dn)
         ref_seconds = time.perf_counter() - start
 
     tn, tf, ls = t_near.numpy(), t_far.numpy(), length_scale.numpy()
     rows = []
-    outputs, all_walls, all_cpus = _timed_rounds([runner(method) for _, method in methods], args.reps)
-    for (name, method), (t, hit), walls, cpus in zip(methods, outputs, all_walls, all_cpus):
-        t, hit = t.numpy(), hit.numpy()
-        row = {"method": name, "median_ms": 1e3 * statistics.median(walls), "best_ms": 1e3 * min(walls),
-               "cpu_ms": 1e3 * min(cpus)}
+    timings = timing.round_robin([timing.evaluated(runner(method)) for _, method in methods], args.reps)
+    for (name, method), timed in zip(methods, timings):
+        t, hit = (v.numpy() for v in timed.first)
+        row = {"method": name, "median_ms": 1e3 * timed.median_s, "best_ms": 1e3 * timed.min_s,
+               "cpu_ms": 1e3 * timed.cpu_min_s}
         if method == "mesh":
             f_evals = poly = np.zeros(width * height)
         elif isinstance(method, tuple) or method.root_finder == "isolate":
             seg, precision = method if isinstance(method, tuple) else (method.segments, None)
-            _, _, stats = isolate.first_hit(surface, o, d, t_near, t_far, valid, seg, precision=precision,
-                                            stats=True)
-            f_evals = stats["f_evals"].numpy()
-            poly = stats["splits"].numpy() + stats["bern_evals"].numpy()
+            stats = isolate.first_hit_counted(surface, o, d, t_near, t_far, valid, seg, precision=precision).stats
+            f_evals = stats.f_evals.numpy()
+            poly = stats.splits.numpy() + stats.bern_evals.numpy()
         else:
             f_evals, poly = _march_work(surface, method, t, hit, tn, tf, nvalid, ls)
         row["f_evals_per_ray"] = float(np.mean(f_evals[nvalid]))

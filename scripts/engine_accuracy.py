@@ -35,8 +35,9 @@ COLUMNS = ("surface", "basis", "segments", "root_finder", "step", "rays", "refer
 
 def engine_intersect(mi, dr, intersect, surface, method, o, d, bbox):
     """Run the engine on float32 rays; returns numpy float64 t and bool hit."""
-    oo = mi.Point3f(*(mi.Float(o[:, i]) for i in range(3)))
-    dd = mi.Vector3f(*(mi.Float(d[:, i]) for i in range(3)))
+    from mitsuba_algebraic import rays
+
+    oo, dd = rays.to_rays(o, d)
     t, hit = intersect.intersect(surface, method, oo, dd, mi.Float(np.inf), tuple(bbox[0]), tuple(bbox[1]))
     dr.eval(t, hit)
     return np.array(t, dtype=np.float64), np.array(hit, dtype=bool)
@@ -89,8 +90,9 @@ def main(argv=None):
     ap.add_argument("--rays", type=int, default=20000, help="number of random rays (default 20000)")
     ap.add_argument("--inside-fraction", type=float, default=0.25, help="share of rays starting inside the box")
     ap.add_argument("--step", type=float, default=None, help="march step (default settings.DEFAULT_STEP)")
-    ap.add_argument("--wrong-root", type=float, default=1e-2,
-                    help="|Δt| above which a hit counts as the wrong sheet (default 0.01, two march steps)")
+    ap.add_argument("--wrong-root", type=float, default=None,
+                    help="|Δt| above which a hit counts as the wrong sheet (default settings.COMPARE_WRONG_SHEET, "
+                         "two march steps)")
     ap.add_argument("--seed", type=int, default=12345)
     ap.add_argument("--variant", default="llvm_ad_rgb")
     ap.add_argument("--quick", action="store_true", help="2000 rays")
@@ -102,16 +104,17 @@ def main(argv=None):
     import drjit as dr
     import mitsuba as mi
     mi.set_variant(args.variant)
-    from mitsuba_algebraic import intersect, methods, presets, reference, settings
+    from mitsuba_algebraic import intersect, methods, presets, rays, reference, settings
 
     step = settings.DEFAULT_STEP if args.step is None else args.step
+    if args.wrong_root is None:
+        args.wrong_root = settings.COMPARE_WRONG_SHEET
     n = 2000 if args.quick else args.rays
     surface = presets.get(args.surface)
     bbox = surface.bbox
     o, d = reference.random_rays(np.random.default_rng(args.seed), n, bbox, args.inside_fraction)
     # both sides see the same rays: round to float32 first, as the engine does
-    o = o.astype(np.float32).astype(np.float64)
-    d = d.astype(np.float32).astype(np.float64)
+    o, d = rays.float32_rounded(o), rays.float32_rounded(d)
 
     t0 = time.perf_counter()
     t_ref, hit_ref = reference.reference_intersect(surface, o, d, np.inf, bbox[0], bbox[1])

@@ -45,7 +45,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 STEPS = (0.005, 0.01, 0.02, 0.05)
 QUICK_STEPS = (0.005, 0.05)
@@ -101,13 +100,13 @@ def surfaces():
 def view_rays(eye, target, fov, width, height):
     """Pixel-centre rays of a perspective camera (z up), float32-rounded, as float64 numpy."""
     import mitsuba as mi
-    from mitsuba_algebraic import reference
+    from mitsuba_algebraic import rays, reference
 
     sensor = mi.load_dict({"type": "perspective", "fov": fov,
                            "to_world": mi.ScalarTransform4f().look_at(origin=eye, target=target, up=(0, 0, 1)),
                            "film": {"type": "hdrfilm", "width": width, "height": height}})
     o, d = reference.camera_rays(sensor)
-    return o.astype(np.float32).astype(np.float64), d.astype(np.float32).astype(np.float64)
+    return rays.float32_rounded(o), rays.float32_rounded(d)
 
 
 def methods(steps):
@@ -192,18 +191,6 @@ def mesh_frame(surface, resolution, rays):
     figures = {"build_s": peer.build_seconds + scene_s, "scene_s": scene_s, "mesh_mb": peer.mesh_bytes / 2 ** 20,
                "peak_rss_mb": peer.peak_rss_delta / 2 ** 20}
     return frame, figures, t, hit, n
-
-
-def time_round_robin(frames, reps):
-    """Median wall time per frame callable over ``reps`` rounds that run every callable once each
-    (so load changes on a shared machine hit all methods alike)."""
-    times = [[] for _ in frames]
-    for _ in range(reps):
-        for i, frame in enumerate(frames):
-            t0 = time.perf_counter()
-            frame()
-            times[i].append(time.perf_counter() - t0)
-    return [float(np.median(t)) for t in times]
 
 
 def pareto_front(x, y):
@@ -368,8 +355,8 @@ def _fmt(v):
 
 def sweep_surface(entry, method_list, resolutions, width, height, reps, hardware):
     """All methods and meshes on one surface's view: the rows (with Pareto flags) of that surface."""
-    import mitsuba as mi
-    from mitsuba_algebraic import reference
+    from mitsuba_algebraic import rays as ray_batches
+    from mitsuba_algebraic import reference, timing
     from mitsuba_algebraic.compare import method_label
 
     key, title, surface, eye, target, fov = entry
@@ -378,7 +365,7 @@ def sweep_surface(entry, method_list, resolutions, width, height, reps, hardware
     ref = reference.reference_images(surface, o, d, (height, width))
     print(f"[pareto] {key}: reference {ref['hit'].mean():.0%} hits in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr, flush=True)
-    rays = (mi.Point3f(*(mi.Float(o[:, i]) for i in range(3))), mi.Vector3f(*(mi.Float(d[:, i]) for i in range(3))))
+    rays = ray_batches.to_rays(o, d)
     base = {"surface": key, "degree": surface.degree, "width": width, "height": height, "build_s": float("nan"),
             "scene_s": float("nan"), "mesh_mb": float("nan"), "peak_rss_mb": float("nan"), "mesh_resolution": "",
             "hardware": hardware}
@@ -413,8 +400,9 @@ def sweep_surface(entry, method_list, resolutions, width, height, reps, hardware
         print(f"[pareto]   mesh {res}^3: build {row['build_s']:.1f} s, {row['mesh_mb']:.0f} MB, 1-SSIM "
               f"{row['one_minus_ssim']:.2e} ({time.perf_counter() - t0:.0f} s)", file=sys.stderr, flush=True)
     print(f"[pareto]   timing {len(frames)} frames x {reps} rounds", file=sys.stderr, flush=True)
-    for row, median in zip(rows, time_round_robin(frames, reps)):
-        row["frame_ms"] = 1e3 * median
+    # Every frame already ran once above (its first_ms): no warm-up round.
+    for row, timed in zip(rows, timing.round_robin(frames, reps, warmup=False)):
+        row["frame_ms"] = 1e3 * timed.median_s
         row["compile_ms"] = max(row["first_ms"] - row["frame_ms"], 0.0)
     mark_fronts(rows)
     return rows

@@ -200,8 +200,11 @@ def test_time_frames_reports_and_respects_budget(sphere_scene):
     assert [t["reps"] for t in timings] == [1, 1]
     assert any("reduced to 1" in m for m in messages)
     for t in timings:
-        assert 0 <= t["kernel_ms_min"] <= t["kernel_ms"] and t["frame_ms"] > 0
-        assert t["first_run_ms"] > 0 and t["compile_ms"] >= 0
+        # Every frame launches at least one kernel: it takes time, and its first run traces and
+        # assembles it (Dr.Jit reports a positive codegen time even for cached kernels), which is
+        # part of that run's wall time.
+        assert 0 < t["kernel_ms_min"] <= t["kernel_ms"] and t["frame_ms"] > 0
+        assert 0 < t["compile_ms"] < t["first_run_ms"]
 
 
 def test_compare_rejects_bad_input(sphere_scene, tmp_path, variant):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as npoly
 
-from mitsuba_algebraic import bernstein, isolate, march, polyutils, presets, reference, segments
+from mitsuba_algebraic import bernstein, isolate, march, polyutils, presets, rays, reference, segments
 
 MODES = ("single", "uniform", "adaptive")
 
@@ -160,14 +160,9 @@ def _random_rays(box, count, rng):
     return origin, direction / np.linalg.norm(direction, axis=1)[:, None]
 
 
-def _vector(a):
-    """A numpy (n, 3) array as a Dr.Jit float32 3-vector."""
-    return mi.Vector3f(*[mi.Float(a[:, i].astype(np.float32)) for i in range(3)])
-
-
 def _clipped(surface, origin, direction):
     """``(o, d, t_near, t_far, valid)``: the rays on Dr.Jit, clipped to the surface's box."""
-    o, d = _vector(origin), _vector(direction)
+    o, d = rays.to_vector(origin), rays.to_vector(direction)
     return (o, d) + tuple(segments.clip_ray(o, d, float("inf"), *surface.bbox, True))
 
 
@@ -378,7 +373,7 @@ def test_intersect_dispatches_to_the_isolator(mode):
     direction = (2.5 * direction).astype(np.float32).astype(np.float64)  # not unit length
     tmax = np.where(np.arange(1000) % 4 == 0, 0.5, np.inf)  # some rays end before the sphere
     method = methods.Isolate(segments=mode)
-    o, d = _vector(origin), _vector(direction)
+    o, d = rays.to_vector(origin), rays.to_vector(direction)
     t, hit = intersect.intersect(surface, method, o, d, mi.Float(tmax), *surface.bbox)
     t, hit = t.numpy(), hit.numpy()
     # |o + t d| = 1: a t^2 + 2 b t + c = 0, first root.

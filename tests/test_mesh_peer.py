@@ -67,10 +67,19 @@ def test_build_reports_geometry_sizes_and_costs(sphere_meshes):
     assert peer.vertices.dtype == np.float32 and peer.faces.dtype == np.uint32
     assert peer.faces.max() < peer.vertices.shape[0]
     assert peer.mesh_bytes == 12 * (peer.vertices.shape[0] + peer.faces.shape[0])
-    assert peer.build_seconds > 0 and peer.peak_rss_delta >= 0
+    assert peer.build_seconds > 0
     np.testing.assert_allclose(peer.spacing, 3.0 / 31)
     # every vertex is on an edge of the grid, inside the box
     assert np.all(np.abs(peer.vertices) <= 1.5 + 1e-6)
+
+
+def test_peak_rss_sees_a_known_allocation():
+    # peak_rss_delta's probe, on an allocation of known size: 64 MiB, every page written (numpy
+    # maps large blocks fresh from the OS, so they are resident only once touched).
+    with mesh_peer._PeakRss() as rss:
+        block = np.ones(8 << 20)
+    assert rss.delta >= 56 << 20
+    del block
 
 
 def test_chunked_sampling_equals_direct_evaluation(monkeypatch):

@@ -8,7 +8,7 @@ changes, not on noise. Ray counts are small (a few thousand) to keep the file un
 
 Shorthand: ``|Δt|`` is the absolute ray-parameter error on rays both the method and the reference
 hit (unit directions, object-space units); a ray is *wrong* when the hit/miss verdict differs or
-``|Δt|`` exceeds ``WRONG_SHEET`` (the method answered a different sheet); ``w`` is the reference's
+``|Δt|`` exceeds ``WRONG_DT`` (the method answered a different root); ``w`` is the reference's
 distance from the first root to the next one along the ray (the thickness of the first sheet).
 """
 import re
@@ -23,9 +23,11 @@ from mitsuba_algebraic import intersect, isolate, methods, presets, reference, s
 from mitsuba_algebraic.surface import Surface
 
 STEP = settings.DEFAULT_STEP
-#: |Δt| above which a hit is on the wrong sheet: 0.2 march steps, far above float32 root
-#: errors (< 1e-4 here) and far below sheet spacings that a march resolves (> 1 step).
-WRONG_SHEET = 1e-3
+#: |Δt| above which a hit is a wrong answer: 0.2 march steps, far above float32 root errors
+#: (< 1e-4 here) and far below sheet spacings that a march resolves (> 1 step). Stricter on
+#: purpose than ``settings.COMPARE_WRONG_SHEET`` (two steps), which the compare tool and
+#: ``scripts/engine_accuracy.py`` use to count hits on another sheet.
+WRONG_DT = 1e-3
 PHI = (1 + 5 ** 0.5) / 2
 SQRT2 = 2 ** 0.5
 
@@ -79,7 +81,7 @@ def _sheet_thickness(surface, o, d, t_ref, hit_ref, bbox=None):
 
 def _wrong(t, hit, t_ref, hit_ref):
     with np.errstate(invalid="ignore"):
-        return (hit != hit_ref) | (hit & hit_ref & (np.abs(t - t_ref) > WRONG_SHEET))
+        return (hit != hit_ref) | (hit & hit_ref & (np.abs(t - t_ref) > WRONG_DT))
 
 
 def _abs_dt(t, hit, t_ref, hit_ref):
