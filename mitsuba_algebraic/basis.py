@@ -16,8 +16,9 @@ import functools
 import drjit as dr
 import numpy as np
 
-from . import polyutils
-from . import settings
+from . import polyutils, settings
+
+__all__ = ["Basis", "get", "names"]
 
 _REGISTRY = {}
 
@@ -43,7 +44,7 @@ class Basis:
         super().__init_subclass__(**kwargs)
         _REGISTRY[cls.name] = cls
 
-    def __init__(self, degree):
+    def __init__(self, degree: int):
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
             raise TypeError(f"{type(self).__name__}: degree must be an int, got {type(degree).__name__}")
         if not 1 <= degree <= settings.MAX_DEGREE:
@@ -97,13 +98,13 @@ class Basis:
         return [polyutils.combine(tuple(float(v) for v in row), mags) for row in e]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _conversion(cls, n):
     t, dt = cls._bernstein_matrix(n)
     return np.asarray(t, dtype=np.float64), np.asarray(dt, dtype=np.float64)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _error_matrix(cls, n, u):
     t, dt = _conversion(cls, n)
     k = np.count_nonzero(t, axis=1)[:, None] + 1
@@ -112,7 +113,7 @@ def _error_matrix(cls, n, u):
     return (gamma * np.abs(t) + dt) * (1.0 + 1e-6)
 
 
-def names():
+def names() -> tuple[str, ...]:
     """Names of the registered fitted bases (``monomial``, ``bernstein``, ``lagrange``, ``chebyshev``)."""
     _load_builtin()
     return tuple(_REGISTRY)
@@ -124,7 +125,7 @@ def _load_builtin():
     from . import bernstein, chebyshev, lagrange, monomial  # noqa: F401
 
 
-def get(name, degree):
+def get(name: str, degree: int) -> Basis:
     """A :class:`Basis` instance by name.
 
     Parameters
@@ -147,6 +148,6 @@ def get(name, degree):
     return _instance(name, degree)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _instance(name, degree):
     return _REGISTRY[name](degree)

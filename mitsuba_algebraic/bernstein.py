@@ -8,8 +8,9 @@ from math import comb
 
 import numpy as np
 
-from . import basis
-from . import polyutils
+from . import basis, polyutils
+
+__all__ = ["Bernstein", "bern_basis_matrix", "bern_bernstein_matrix", "bern_evaluate", "bern_fit", "bern_split"]
 
 
 def bern_basis_matrix(n, s):

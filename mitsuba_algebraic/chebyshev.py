@@ -9,9 +9,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import basis
-from . import monomial
-from . import polyutils
+from . import basis, monomial, polyutils
+
+__all__ = ["Chebyshev", "cheb_basis_matrix", "cheb_bernstein_matrix", "cheb_evaluate", "cheb_fit"]
 
 
 def cheb_basis_matrix(n, s):

@@ -7,9 +7,9 @@ Pure functions: :func:`lag_basis_matrix`, :func:`lag_fit`, :func:`lag_evaluate` 
 """
 import numpy as np
 
-from . import basis
-from . import bernstein
-from . import polyutils
+from . import basis, bernstein, polyutils
+
+__all__ = ["Lagrange", "lag_basis_matrix", "lag_bernstein_matrix", "lag_evaluate", "lag_fit"]
 
 
 def lag_basis_matrix(n, s):

@@ -34,15 +34,16 @@ import dataclasses
 import math
 import numbers
 import re
-from typing import ClassVar
+from typing import ClassVar, Optional
 
 import drjit as dr
 
 from . import basis as basis_module
-from . import isolate
-from . import march
-from . import segments
-from . import settings
+from . import isolate, march, segments, settings
+
+__all__ = ["DEFAULT_ROOT_FINDER", "Direct", "Isolate", "March", "Method", "PARAMETERS", "SPEC_KEYS", "basis_choices",
+           "label", "method_from", "option_types", "parse", "register", "root_finders", "segment_choices",
+           "unregister"]
 
 #: The flat keywords of :func:`method_from` (and the shape's method parameters).
 PARAMETERS = ("basis", "segments", "segment_length", "max_segments", "step", "root_finder")
@@ -110,12 +111,12 @@ class Method:
     segment_root: ClassVar[object] = None
 
     @classmethod
-    def accepted_bases(cls):
+    def accepted_bases(cls) -> tuple[str, ...]:
         """``basis`` values of this type."""
         raise NotImplementedError
 
     @classmethod
-    def accepted_segments(cls):
+    def accepted_segments(cls) -> tuple[str, ...]:
         """``segments`` values of this type (empty if it has no ``segments``)."""
         return ()
 
@@ -124,11 +125,11 @@ class Method:
         raise NotImplementedError
 
     @classmethod
-    def parameter_names(cls):
+    def parameter_names(cls) -> tuple[str, ...]:
         """The flat keywords this type takes (``root_finder``, ``basis`` and its fields)."""
         return ("root_finder", "basis") + tuple(f.name for f in dataclasses.fields(cls))
 
-    def parameters(self):
+    def parameters(self) -> dict:
         """The flat keywords that rebuild this method with :func:`method_from`."""
         return {"root_finder": self.root_finder, "basis": self.basis, **dataclasses.asdict(self)}
 
@@ -257,7 +258,7 @@ class Isolate(Method):
 _TYPES = [March, Direct, Isolate]
 
 
-def register(cls):
+def register(cls: type) -> type:
     """Register an option type (a frozen dataclass subclass of :class:`Method`, see its docstring).
 
     A type registered later wins over earlier ones with the same ``root_finder`` and basis.
@@ -272,27 +273,27 @@ def register(cls):
     return cls
 
 
-def unregister(cls):
+def unregister(cls: type) -> None:
     """Remove an option type added with :func:`register`."""
     _TYPES.remove(cls)
 
 
-def option_types(root_finder=None):
+def option_types(root_finder: Optional[str] = None) -> tuple[type, ...]:
     """The registered option types (of one ``root_finder``, if given), in registration order."""
     return tuple(c for c in _TYPES if root_finder is None or c.root_finder == root_finder)
 
 
-def root_finders():
+def root_finders() -> tuple[str, ...]:
     """Names of the registered root finders."""
     return tuple(dict.fromkeys(c.root_finder for c in _TYPES))
 
 
-def basis_choices(root_finder=None):
+def basis_choices(root_finder: Optional[str] = None) -> tuple[str, ...]:
     """``basis`` values accepted (with ``root_finder``, if given)."""
     return tuple(dict.fromkeys(b for c in option_types(root_finder) for b in c.accepted_bases()))
 
 
-def segment_choices(root_finder=None):
+def segment_choices(root_finder: Optional[str] = None) -> tuple[str, ...]:
     """``segments`` values accepted (with ``root_finder``, if given)."""
     return tuple(dict.fromkeys(s for c in option_types(root_finder) for s in c.accepted_segments()))
 
@@ -301,7 +302,7 @@ def _own(cls):
     return cls.parameter_names()[2:]
 
 
-def method_from(**kwargs):
+def method_from(**kwargs) -> Method:
     """An option type from the flat keywords (see the module docstring).
 
     Raises
@@ -361,7 +362,7 @@ def _spec_value(spec, key, text):
     return text
 
 
-def parse(spec):
+def parse(spec: str) -> Method:
     """Parse ``HEAD[/SEGMENTS][/KEY=VALUE...]`` into an option type (see the module docstring).
 
     ``HEAD`` is a basis (:func:`basis_choices`) or a root finder (:func:`root_finders`);
@@ -406,7 +407,7 @@ def parse(spec):
         raise ValueError(f"method spec {spec!r}: {str(error).removeprefix('Method: ')}") from error
 
 
-def label(method):
+def label(method: Method) -> str:
     """Canonical spec of ``method``: ``parse(label(m)) == m``; fields at their defaults are left out
     (besides the segments scheme)."""
     values = method.parameters()

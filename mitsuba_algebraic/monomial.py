@@ -9,8 +9,10 @@ from math import comb
 
 import numpy as np
 
-from . import basis
-from . import polyutils
+from . import basis, polyutils
+
+__all__ = ["Monomial", "mono_basis_matrix", "mono_bernstein_matrix", "mono_evaluate", "mono_fit",
+           "mono_to_bernstein_fractions"]
 
 
 def mono_basis_matrix(n, s):

@@ -16,6 +16,8 @@ import functools
 import drjit as dr
 import numpy as np
 
+__all__ = ["barycentric_weights", "chebyshev_lobatto_nodes", "combine", "fma", "qr_factors", "select", "solve_qr"]
+
 
 def fma(a, b, c):
     """Return ``a * b + c``; a fused multiply-add when any operand is a Dr.Jit array.
@@ -84,7 +86,7 @@ def barycentric_weights(n):
     return w
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def qr_factors(basis_matrix, n):
     """float64 QR factors of ``H = basis_matrix(n, chebyshev_lobatto_nodes(n))``, cached.
 

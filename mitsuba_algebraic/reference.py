@@ -42,6 +42,10 @@ import numpy as np
 from . import settings
 from .rays import to_numpy
 
+__all__ = ["camera_rays", "chebyshev_candidates", "chebyshev_fit_matrix", "chebyshev_nodes", "clip_to_box",
+           "clip_to_sphere", "colleague_matrices", "film_shape", "polish_root", "random_rays", "reference_images",
+           "reference_intersect", "reference_normals", "shade"]
+
 
 def clip_to_box(o, d, tmax, bbox_min, bbox_max):
     """Clip rays to an axis-aligned box and to ``[0, tmax]`` (slab test in float64).

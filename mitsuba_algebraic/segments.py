@@ -38,6 +38,8 @@ import drjit as dr
 
 from . import settings
 
+__all__ = ["Extent", "SegmentPlan", "Sphere", "clip_ray", "names", "plan", "register"]
+
 
 class Extent(NamedTuple):
     """A ray's clipped extent as seen by a planner (see the module docstring)."""
@@ -66,14 +68,14 @@ class SegmentPlan(NamedTuple):
 _PLANNERS = {}
 
 
-def register(name, planner):
+def register(name: str, planner: Callable) -> None:
     """Register a segmenting scheme ``planner(extent, method) -> SegmentPlan`` under ``name``."""
     if not isinstance(name, str) or not callable(planner):
         raise TypeError("segments.register(): expected a str name and a callable planner")
     _PLANNERS[name] = planner
 
 
-def names():
+def names() -> tuple[str, ...]:
     """Names of the registered segmenting schemes."""
     return tuple(_PLANNERS)
 

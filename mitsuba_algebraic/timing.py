@@ -8,7 +8,8 @@ hit all of them alike. A callable does its own synchronisation (``dr.eval`` +
 import dataclasses
 import statistics
 import time
-from typing import Any, Callable, List, Optional, Sequence
+from collections.abc import Sequence
+from typing import Any, Callable, Optional
 
 __all__ = ["Timing", "evaluated", "round_robin"]
 
@@ -22,10 +23,10 @@ class Timing:
     #: Wall time of the first call (compilation included; NaN without a warm-up).
     first_s: float
     #: Wall and process CPU time of each timed call.
-    walls: List[float] = dataclasses.field(default_factory=list)
-    cpus: List[float] = dataclasses.field(default_factory=list)
+    walls: list[float] = dataclasses.field(default_factory=list)
+    cpus: list[float] = dataclasses.field(default_factory=list)
     #: ``keep(result)`` of each timed call (empty without ``keep``).
-    kept: List[Any] = dataclasses.field(default_factory=list)
+    kept: list[Any] = dataclasses.field(default_factory=list)
 
     @property
     def median_s(self) -> float:
@@ -50,8 +51,8 @@ def _timed(call):
 
 
 def round_robin(calls: Sequence[Callable[[], Any]], reps: int, *, warmup: bool = True,
-                keep: Optional[Callable[[Any], Any]] = None, plan: Optional[Callable[[List[Timing]], int]] = None,
-                progress: Optional[Callable[[int, int], None]] = None) -> List[Timing]:
+                keep: Optional[Callable[[Any], Any]] = None, plan: Optional[Callable[[list[Timing]], int]] = None,
+                progress: Optional[Callable[[int, int], None]] = None) -> list[Timing]:
     """Time ``calls`` side by side: one untimed round, then ``reps`` round-robin rounds.
 
     Parameters

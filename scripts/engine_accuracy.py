@@ -73,8 +73,8 @@ def compare(t_ref, hit_ref, thin, t, hit, wrong_root):
 
 def markdown(rows):
     """The rows as a markdown table."""
-    head = ("basis", "segments", "root finder", "hit agree %", "false miss %", "of which fit %", "false hit %", "median |Δt|",
-            "p99 |Δt|", "max |Δt|", "wrong sheet %")
+    head = ("basis", "segments", "root finder", "hit agree %", "false miss %", "of which fit %", "false hit %",
+            "median |Δt|", "p99 |Δt|", "max |Δt|", "wrong sheet %")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append("| " + " | ".join([
@@ -138,7 +138,8 @@ def main(argv=None):
                "reference_hits": int(hit_ref.sum()), "seconds": time.perf_counter() - t0}
         row.update(compare(t_ref, hit_ref, thin, t, hit, args.wrong_root))
         rows.append(row)
-        print(f"[engine_accuracy] {i}/{len(configs)} {basis}/{seg}/{finder}: agreement {row['hit_agreement_pct']:.3f} %, "
+        print(f"[engine_accuracy] {i}/{len(configs)} {basis}/{seg}/{finder}: "
+              f"agreement {row['hit_agreement_pct']:.3f} %, "
               f"median |dt| {row['median_abs_dt']:.2e} ({row['seconds']:.1f} s incl. compile)",
               file=sys.stderr, flush=True)
 

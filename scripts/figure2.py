@@ -62,6 +62,7 @@ def write_panels(result, path, errors=False, dpi=100):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
+
     from mitsuba_algebraic import compare, settings
 
     h, w = result.reference["hit"].shape

@@ -100,6 +100,7 @@ def surfaces():
 def view_rays(eye, target, fov, width, height):
     """Pixel-centre rays of a perspective camera (z up), float32-rounded, as float64 numpy."""
     import mitsuba as mi
+
     from mitsuba_algebraic import rays, reference
 
     sensor = mi.load_dict({"type": "perspective", "fov": fov,
@@ -137,6 +138,7 @@ def label(method):
 def errors(ref, o, d, t, hit, normals, shape):
     """Error figures of one image against the reference images."""
     from skimage.metrics import structural_similarity
+
     from mitsuba_algebraic import reference
 
     ref_hit, ref_t = ref["hit"].ravel(), ref["depth"].ravel()
@@ -158,6 +160,7 @@ def engine_frame(surface, method, rays):
     """A callable running one first-hit frame of ``method`` (trace + launch + wait) -> (t, hit)."""
     import drjit as dr
     import mitsuba as mi
+
     from mitsuba_algebraic import intersect
 
     oo, dd = rays
@@ -176,6 +179,7 @@ def mesh_frame(surface, resolution, rays):
     """Build and load the marching-cubes mesh peer; (frame callable, build figures, t, hit, normals)."""
     import drjit as dr
     import mitsuba as mi
+
     from mitsuba_algebraic import mesh_peer
 
     peer = mesh_peer.build_mesh(surface, resolution)

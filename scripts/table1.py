@@ -80,7 +80,9 @@ def evaluation_costs(lanes, steps, reps, step):
     import drjit as dr
     import mitsuba as mi
     import numpy as np
-    from mitsuba_algebraic import basis as basis_module, presets
+
+    from mitsuba_algebraic import basis as basis_module
+    from mitsuba_algebraic import presets
 
     surface = presets.get("barth_sextic")
     rng = np.random.default_rng(1)
@@ -132,7 +134,8 @@ def markdown(rows, res, reps, hw):
               "round over fastest round, less sensitive to other load); the paper's are to its 14.32 ms direct "
               "march. Kernel compilation (first run of each frame kernel: codegen + LLVM backend time; a kernel "
               "found in Dr.Jit's on-disk cache from an earlier run is loaded instead, at ~0 compile time):", "",
-              "| Method | first run ms | compile ms | kernels compiled | loaded from disk cache |", "|---|---|---|---|---|"]
+              "| Method | first run ms | compile ms | kernels compiled | loaded from disk cache |",
+              "|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['method']} | {r['first_run_ms']:.0f} | {r['compile_ms']:.0f} | {r['kernels_compiled']} | "
                      f"{r['kernels_from_disk']} |")

@@ -9,8 +9,8 @@ test. Tolerances (u = unit round-off):
   de Casteljau / barycentric error bounds grow linearly in N, e.g. Higham, Accuracy and Stability,
   §5.1); measured <= 50 u max|p| (float32, N <= 12).
 """
-import numpy as np
 import mitsuba as mi
+import numpy as np
 
 from mitsuba_algebraic import basis, polyutils
 

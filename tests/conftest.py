@@ -1,4 +1,3 @@
-import drjit as dr
 import mitsuba as mi
 import pytest
 

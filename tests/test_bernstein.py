@@ -1,9 +1,9 @@
 """bernstein: QR fit, de Casteljau evaluation vs the explicit binomial sum, de Casteljau split."""
-import numpy as np
+import _bases
 import mitsuba as mi
+import numpy as np
 import pytest
 
-import _bases
 from mitsuba_algebraic import basis, bernstein
 
 ref = _bases.bernstein_reference

@@ -1,10 +1,10 @@
 """chebyshev: QR fit from Chebyshev–Lobatto samples and Clenshaw evaluation of T_i(2s - 1)
 vs numpy.polynomial.chebyshev."""
+import _bases
 import numpy as np
 import pytest
 from numpy.polynomial import chebyshev as C
 
-import _bases
 from mitsuba_algebraic import basis, chebyshev
 
 

@@ -1,11 +1,11 @@
 """lagrange: fit at the Chebyshev–Lobatto nodes and barycentric evaluation vs
 numpy.polynomial.polynomial.polyfit through the nodes."""
-import numpy as np
+import _bases
 import mitsuba as mi
+import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-import _bases
 from mitsuba_algebraic import basis, lagrange, polyutils
 
 

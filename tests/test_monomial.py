@@ -1,9 +1,9 @@
 """monomial: QR fit from Chebyshev–Lobatto samples and Horner evaluation vs numpy.polynomial."""
+import _bases
 import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-import _bases
 from mitsuba_algebraic import basis, monomial
 
 

@@ -1,7 +1,7 @@
 """polyutils: Chebyshev–Lobatto nodes, barycentric weights, QR precompute + back-substitution;
 and the shared Basis behaviour (basis.get) over all four bases."""
-import numpy as np
 import mitsuba as mi
+import numpy as np
 import pytest
 
 from mitsuba_algebraic import basis, monomial, polyutils, settings

@@ -185,7 +185,8 @@ def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_
     near_direct = median(base, o0, d0, t0_ref, h0_ref, "direct", "single")
     far_direct = median(far, o1, d1, t1_ref, h1_ref, "direct", "single")
     assert far_direct >= 30 * near_direct, (near_direct, far_direct)
-    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s) for b in basis_module.names() for s in ("single", "uniform")}
+    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s)
+               for b in basis_module.names() for s in ("single", "uniform")}
     for key, value in far_fit.items():
         assert far_direct / 3 <= value <= 3 * far_direct, (key, value, far_direct)
     for seg in ("single", "uniform"):

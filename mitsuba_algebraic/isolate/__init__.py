@@ -17,8 +17,8 @@ subdivision in float32, left half first, finds the first root. With ``E`` the no
 
 Error model (what is guaranteed)
 --------------------------------
-``u = 2^-24`` (``2^-53`` for float64 samples and fits), ``gamma_k = k u / (1 - k u)`` (N. J. Higham, *Accuracy and Stability of Numerical
-Algorithms*, 2nd ed., §3.1, §5.1).
+``u = 2^-24`` (``2^-53`` for float64 samples and fits), ``gamma_k = k u / (1 - k u)`` (N. J. Higham,
+*Accuracy and Stability of Numerical Algorithms*, 2nd ed., §3.1, §5.1).
 
 1. *Samples*: the computed value of f at the rounded point ``o + t d`` differs from the exact f
    at the exact point by at most ``eps``, bounded a priori per segment. Default
@@ -77,8 +77,8 @@ level a possible root of float32 samples escalates to float64 samples once (abov
 caps the fits per ray (a ray reaching it reports a possible root: a hit, nothing is discarded). This differs from
 de Casteljau subdivision of one fit: a sub-node inherits its segment's coefficient errors, which
 are set by the long segment (its largest coefficient's float32 rounding; with float32 samples its
-largest ``f_abs``), whereas a refit samples only nearby, so these errors shrink. It is the automatic splitting rule the paper asks
-for; ``single`` and ``uniform`` isolate on the paper's segments without refits.
+largest ``f_abs``), whereas a refit samples only nearby, so these errors shrink. It is the automatic
+splitting rule the paper asks for; ``single`` and ``uniform`` isolate on the paper's segments without refits.
 
 Dr.Jit: all loops are ``dr.while_loop`` (the search is stackless: the node ``(level, k)``, its
 coefficients and its right sibling's; the next node after an empty right child, ``k + 1`` with

@@ -25,7 +25,7 @@ class Fit(NamedTuple):
     rounding: object
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def fit_matrix(degree):
     """float64 ``M`` with ``b = M f``: Bernstein coefficients (on [0, 1]) of the interpolant of
     the values ``f`` at ``polyutils.chebyshev_lobatto_nodes(degree)``."""
@@ -33,7 +33,7 @@ def fit_matrix(degree):
     return np.linalg.inv(bernstein.bern_basis_matrix(degree, nodes))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def amplification(degree, levels=None):
     """``rho[l]``: bound on how much a sample error reaches a level-``l`` node's coefficients.
 
