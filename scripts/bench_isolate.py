@@ -37,7 +37,7 @@ import mitsuba as mi
 import numpy as np
 
 
-def camera_rays(bbox, width, height, fov_deg=40.0):
+def pinhole_rays(bbox, width, height, fov_deg=40.0):
     """Pixel-centre rays of a pinhole camera looking at the centre of ``bbox`` from direction
     (4.5, 3.2, 5.5), far enough that the box's bounding sphere fills the vertical field of view."""
     lo, hi = np.asarray(bbox[0], dtype=np.float64), np.asarray(bbox[1], dtype=np.float64)
@@ -104,7 +104,7 @@ def main():
     width, height = (1920, 1080) if args.full else (480, 270)
     surface = presets.get(args.surface)
     bbox_min, bbox_max = surface.bbox
-    o, d = camera_rays(surface.bbox, width, height)
+    o, d = pinhole_rays(surface.bbox, width, height)
     t_near, t_far, valid = segments.clip_ray(o, d, float("inf"), bbox_min, bbox_max, True)
     length_scale = dr.norm(d)
     dr.eval(t_near, t_far, valid, length_scale)
