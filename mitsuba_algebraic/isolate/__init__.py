@@ -87,7 +87,7 @@ symbolic ``dr.if_stmt``, skipped where no lane of a packet needs it; so is the f
 escalation of float32 samples). Python loops run only over
 coefficients and samples.
 
-Modules: :mod:`.bounds` (item 1: error bounds of the samples), :mod:`.fit` (item 2 and the
+Modules: :mod:`.error_bounds` (item 1: error bounds of the samples), :mod:`.fit` (item 2 and the
 amplification of item 3: the certified fit), :mod:`.search` (the subdivision search and the
 refinement of an isolated root), :mod:`.adaptive` (:func:`first_hit`: segments, refits, float64
 escalation).
@@ -98,7 +98,7 @@ and J. Seland, "Ray casting algebraic surfaces using the frustum form", Computer
 *Numerical Recipes*, 3rd ed., §9.4 (safeguarded Newton).
 """
 from .adaptive import ERROR_BOUNDS, PRECISIONS, Counted, WorkStats, first_hit, first_hit_counted
-from .bounds import sample, sample_relative, sample_relative_segment, segment_error
+from .error_bounds import sample, sample_relative, sample_relative_segment, segment_error
 from .fit import Fit, amplification, certified_fit, fit_matrix
 from .search import NodeSearch, Refinement, Root, Status, first_root, isolate_dfs, refine
 

@@ -2,7 +2,7 @@
 
 See :mod:`mitsuba_algebraic.isolate` ("Adaptive segments") for the rule; here the loop over
 segments (one ``dr.while_loop`` with a named state, :class:`_SegmentState`) samples f
-(:mod:`.bounds`), fits (:mod:`.fit`) and searches (:mod:`.search`) each segment.
+(:mod:`.error_bounds`), fits (:mod:`.fit`) and searches (:mod:`.search`) each segment.
 """
 import dataclasses
 import functools
@@ -13,7 +13,16 @@ import drjit as dr
 
 from .. import polyutils, segments, settings
 from ..surface import Surface
-from .bounds import ERROR_BOUNDS, MARGIN, U, max_abs, sample, sample_relative_segment, segment_error, unit_roundoff
+from .error_bounds import (
+    ERROR_BOUNDS,
+    MARGIN,
+    U,
+    max_abs,
+    sample,
+    sample_relative_segment,
+    segment_error,
+    unit_roundoff,
+)
 from .fit import certified_fit
 from .search import Status, isolate_dfs, node_bounds, refine
 

@@ -11,7 +11,7 @@ import drjit as dr
 import numpy as np
 
 from .. import bernstein, polyutils, settings
-from .bounds import MARGIN, gamma, max_abs, unit_roundoff
+from .error_bounds import MARGIN, gamma, max_abs, unit_roundoff
 
 __all__ = ["Fit", "amplification", "certified_fit", "fit_matrix"]
 

@@ -12,7 +12,7 @@ import drjit as dr
 
 from .. import bernstein, settings
 from . import fit
-from .bounds import MARGIN, max_abs, unit_roundoff
+from .error_bounds import MARGIN, max_abs, unit_roundoff
 
 __all__ = ["NodeSearch", "Refinement", "Root", "Status", "first_root", "isolate_dfs", "node_bounds", "refine"]
 
