@@ -1,4 +1,4 @@
-"""The shared (thin) base class of the four polynomial bases, and :func:`get`.
+"""The shared (thin) base class of the four polynomial bases, and their registry (:func:`get`).
 
 A :class:`Basis` instance fixes a basis and a degree ``N``; coefficients are plain lists of
 ``N + 1`` Dr.Jit Floats or numpy float64 values, parametrised by the segment-local ``s`` in
@@ -18,9 +18,7 @@ import numpy as np
 
 from . import polyutils, settings
 
-__all__ = ["Basis", "get", "names"]
-
-_REGISTRY = {}
+__all__ = ["Basis", "get", "names", "register", "unregister"]
 
 
 class Basis:
@@ -35,14 +33,10 @@ class Basis:
     -----
     Subclasses set ``name`` and the static functions ``_fit``, ``_evaluate``, ``_basis_matrix``
     and ``_bernstein_matrix`` (``n -> (T, dT)``: float64 conversion matrix and an elementwise
-    bound on its error).
+    bound on its error), and are made available by name with :func:`register`.
     """
 
     name = None
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        _REGISTRY[cls.name] = cls
 
     def __init__(self, degree: int):
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
@@ -113,6 +107,28 @@ def _error_matrix(cls, n, u):
     return (gamma * np.abs(t) + dt) * (1.0 + 1e-6)
 
 
+# --- registry --------------------------------------------------------------------------------
+
+_REGISTRY = {}
+
+
+def register(cls: type) -> type:
+    """Make a :class:`Basis` subclass available by its ``name`` (to :func:`get`, :func:`names` and
+    the ``basis`` parameter of ``methods.March``); returns ``cls``, so it also works as a decorator."""
+    if not (isinstance(cls, type) and issubclass(cls, Basis) and isinstance(cls.name, str)):
+        raise TypeError("basis.register(): expected a subclass of basis.Basis with a str class attribute name")
+    _REGISTRY[cls.name] = cls
+    _instance.cache_clear()
+    return cls
+
+
+def unregister(cls: type) -> None:
+    """Remove a basis added with :func:`register`."""
+    if _REGISTRY.get(cls.name) is cls:
+        del _REGISTRY[cls.name]
+    _instance.cache_clear()
+
+
 def names() -> tuple[str, ...]:
     """Names of the registered fitted bases (``monomial``, ``bernstein``, ``lagrange``, ``chebyshev``)."""
     _load_builtin()
@@ -120,9 +136,11 @@ def names() -> tuple[str, ...]:
 
 
 def _load_builtin():
-    # The subclasses live in modules that import this one; importing them here (at call time)
-    # fills the registry without a circular import.
-    from . import bernstein, chebyshev, lagrange, monomial  # noqa: F401
+    # The built-in bases live in modules that import this one: imported here, at call time.
+    from . import bernstein, chebyshev, lagrange, monomial
+
+    for cls in (monomial.Monomial, bernstein.Bernstein, lagrange.Lagrange, chebyshev.Chebyshev):
+        _REGISTRY.setdefault(cls.name, cls)
 
 
 def get(name: str, degree: int) -> Basis:

@@ -8,7 +8,8 @@ from math import comb
 
 import numpy as np
 
-from . import basis, polyutils
+from . import polyutils
+from .basis import Basis
 
 __all__ = ["Bernstein", "bern_basis_matrix", "bern_bernstein_matrix", "bern_evaluate", "bern_fit", "bern_split"]
 
@@ -74,7 +75,7 @@ def bern_bernstein_matrix(n):
     return np.eye(n + 1), np.zeros((n + 1, n + 1))
 
 
-class Bernstein(basis.Basis):
+class Bernstein(Basis):
     """Bernstein basis on [0, 1]; evaluation by de Casteljau."""
 
     name = "bernstein"

@@ -9,7 +9,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import basis, monomial, polyutils
+from . import monomial, polyutils
+from .basis import Basis
 
 __all__ = ["Chebyshev", "cheb_basis_matrix", "cheb_bernstein_matrix", "cheb_evaluate", "cheb_fit"]
 
@@ -64,7 +65,7 @@ def cheb_bernstein_matrix(n):
     return t, np.abs(t) * 2.0 ** -53
 
 
-class Chebyshev(basis.Basis):
+class Chebyshev(Basis):
     """Shifted Chebyshev basis ``T_i(2s - 1)`` on [0, 1]; evaluation by Clenshaw."""
 
     name = "chebyshev"

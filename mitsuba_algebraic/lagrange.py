@@ -7,7 +7,8 @@ Pure functions: :func:`lag_basis_matrix`, :func:`lag_fit`, :func:`lag_evaluate` 
 """
 import numpy as np
 
-from . import basis, bernstein, polyutils
+from . import bernstein, polyutils
+from .basis import Basis
 
 __all__ = ["Lagrange", "lag_basis_matrix", "lag_bernstein_matrix", "lag_evaluate", "lag_fit"]
 
@@ -74,7 +75,7 @@ def lag_bernstein_matrix(n):
     return t, np.full_like(t, err)
 
 
-class Lagrange(basis.Basis):
+class Lagrange(Basis):
     """Lagrange basis on the Chebyshev–Lobatto nodes of [0, 1]; barycentric evaluation."""
 
     name = "lagrange"

@@ -9,7 +9,8 @@ from math import comb
 
 import numpy as np
 
-from . import basis, polyutils
+from . import polyutils
+from .basis import Basis
 
 __all__ = ["Monomial", "mono_basis_matrix", "mono_bernstein_matrix", "mono_evaluate", "mono_fit",
            "mono_to_bernstein_fractions"]
@@ -70,7 +71,7 @@ def mono_bernstein_matrix(n):
     return t, np.abs(t) * 2.0 ** -53
 
 
-class Monomial(basis.Basis):
+class Monomial(Basis):
     """Monomial basis ``s^i`` on [0, 1]; evaluation by Horner's scheme."""
 
     name = "monomial"

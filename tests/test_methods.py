@@ -102,6 +102,7 @@ def test_listings_come_from_the_registries():
 
 
 def test_a_new_basis_is_accepted_by_name():
+    @basis_module.register
     class Probe(basis_module.Basis):
         name = "probe_basis"
 
@@ -109,8 +110,10 @@ def test_a_new_basis_is_accepted_by_name():
         assert "probe_basis" in methods.basis_choices("march")
         assert methods.method_from(basis="probe_basis").basis == "probe_basis"
     finally:
-        basis_module._REGISTRY.pop("probe_basis")
+        basis_module.unregister(Probe)
     assert "probe_basis" not in methods.basis_choices()
+    with pytest.raises(TypeError, match="subclass of basis.Basis"):
+        basis_module.register(int)
 
 
 @pytest.mark.parametrize("spec,expected", [
