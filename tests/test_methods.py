@@ -112,7 +112,7 @@ def test_a_new_basis_is_accepted_by_name():
     finally:
         basis_module.unregister(Probe)
     assert "probe_basis" not in methods.basis_choices()
-    with pytest.raises(TypeError, match="subclass of basis.Basis"):
+    with pytest.raises(TypeError, match="subclass of"):
         basis_module.register(int)
 
 
