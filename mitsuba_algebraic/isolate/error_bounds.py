@@ -1,4 +1,6 @@
-"""Error bounds of the samples of f along a ray (item 1 of the error model in :mod:`mitsuba_algebraic.isolate`).
+"""Error bounds of the samples of f along a ray.
+
+Item 1 of the error model in :mod:`mitsuba_algebraic.isolate`.
 
 :func:`sample_relative_segment` (the default, ``settings.ISOLATE_ERROR_BOUND = "relative"``),
 :func:`sample` and :func:`segment_error` bound ``|f~ - f|`` for the samples the isolator fits;
