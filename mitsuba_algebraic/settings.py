@@ -100,7 +100,7 @@ CLI_MAX_LANES_PER_PASS = 1 << 21
 #: The CLI renders in about this many passes (fewer if spp is smaller) to show progress.
 CLI_PROGRESS_PASSES = 8
 
-# --- isolate/ (ISOLATE): certified first-root isolation, adaptive segments -----------------
+# --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
 
 #: Deepest de Casteljau midpoint-subdivision level per fitted segment (dyadic intervals of width
 #: 2^-depth of the segment). A node that reaches it without being certified empty or isolated is
