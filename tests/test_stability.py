@@ -8,7 +8,7 @@ changes, not on noise. Ray counts are small (a few thousand) to keep the file un
 
 Shorthand: ``|Δt|`` is the absolute ray-parameter error on rays both the method and the reference
 hit (unit directions, object-space units); a ray is *wrong* when the hit/miss verdict differs or
-``|Δt|`` exceeds ``WRONG_SHEET`` (the method answered a different sheet); ``w`` is the reference's
+``|Δt|`` exceeds ``WRONG_DT`` (the method answered a different root); ``w`` is the reference's
 distance from the first root to the next one along the ray (the thickness of the first sheet).
 """
 import re
@@ -23,9 +23,11 @@ from mitsuba_algebraic import intersect, isolate, methods, presets, reference, s
 from mitsuba_algebraic.surface import Surface
 
 STEP = settings.DEFAULT_STEP
-#: |Δt| above which a hit is on the wrong sheet: 0.2 march steps, far above float32 root
-#: errors (< 1e-4 here) and far below sheet spacings that a march resolves (> 1 step).
-WRONG_SHEET = 1e-3
+#: |Δt| above which a hit is a wrong answer: 0.2 march steps, far above float32 root errors
+#: (< 1e-4 here) and far below sheet spacings that a march resolves (> 1 step). Stricter on
+#: purpose than ``settings.COMPARE_WRONG_SHEET`` (two steps), which the compare tool and
+#: ``scripts/engine_accuracy.py`` use to count hits on another sheet.
+WRONG_DT = 1e-3
 PHI = (1 + 5 ** 0.5) / 2
 SQRT2 = 2 ** 0.5
 
@@ -79,7 +81,7 @@ def _sheet_thickness(surface, o, d, t_ref, hit_ref, bbox=None):
 
 def _wrong(t, hit, t_ref, hit_ref):
     with np.errstate(invalid="ignore"):
-        return (hit != hit_ref) | (hit & hit_ref & (np.abs(t - t_ref) > WRONG_SHEET))
+        return (hit != hit_ref) | (hit & hit_ref & (np.abs(t - t_ref) > WRONG_DT))
 
 
 def _abs_dt(t, hit, t_ref, hit_ref):
@@ -183,7 +185,8 @@ def test_far_from_origin_float32_f_degrades_every_method_alike_not_the_monomial_
     near_direct = median(base, o0, d0, t0_ref, h0_ref, "direct", "single")
     far_direct = median(far, o1, d1, t1_ref, h1_ref, "direct", "single")
     assert far_direct >= 30 * near_direct, (near_direct, far_direct)
-    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s) for b in basis_module.names() for s in ("single", "uniform")}
+    far_fit = {(b, s): median(far, o1, d1, t1_ref, h1_ref, b, s)
+               for b in basis_module.names() for s in ("single", "uniform")}
     for key, value in far_fit.items():
         assert far_direct / 3 <= value <= 3 * far_direct, (key, value, far_direct)
     for seg in ("single", "uniform"):
