@@ -12,6 +12,7 @@ import mitsuba as mi
 from . import settings
 from . import parser
 from . import surface
+from . import parametric
 from . import presets
 from . import polyutils
 from . import basis

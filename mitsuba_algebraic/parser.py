@@ -47,7 +47,9 @@ FLOAT32_MAX = 3.4028234663852886e38
 FLOAT32_TINY = 1.1754943508222875e-38
 
 _SQRT5 = math.sqrt(5.0)
-_VARIABLES = {"x": (1, 0, 0), "y": (0, 1, 0), "z": (0, 0, 1)}
+#: Internal monomial keys are (i, j, k, params), ``params`` a sorted tuple of (name, exponent).
+_ONE = (0, 0, 0, ())
+_VARIABLES = {"x": (1, 0, 0, ()), "y": (0, 1, 0, ()), "z": (0, 0, 1, ())}
 _TOKEN = re.compile(
     r"(?P<ws>\s+)"
     r"|(?P<num>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
@@ -139,14 +141,28 @@ def _too_big(c):
 
 
 def _degree(poly):
-    return max((sum(m) for m in poly), default=0)
+    """Total degree in x, y, z (parameters do not count)."""
+    return max((sum(m[:3]) for m in poly), default=0)
+
+
+def _parameter_degree(poly):
+    return max((sum(e for _, e in m[3]) for m in poly), default=0)
+
+
+def _times(m1, m2):
+    """Product of two internal monomial keys."""
+    params = dict(m1[3])
+    for name, e in m2[3]:
+        params[name] = params.get(name, 0) + e
+    return (m1[0] + m2[0], m1[1] + m2[1], m1[2] + m2[2], tuple(sorted(params.items())))
 
 
 class _Parser:
     """Recursive-descent parser over the token list; polynomials are dicts monomial -> coeff."""
 
-    def __init__(self, text):
+    def __init__(self, text, parameters=False):
         self.text = text
+        self.parameters = parameters
         self.tokens = self._tokenize(text)
         self.pos = 0
         self.depth = 0
@@ -200,13 +216,16 @@ class _Parser:
     def mul(self, p, q, tok):
         if _degree(p) + _degree(q) > settings.MAX_DEGREE:
             self.fail(f"degree {_degree(p) + _degree(q)} exceeds the maximum {settings.MAX_DEGREE}", tok)
+        if _parameter_degree(p) + _parameter_degree(q) > settings.MAX_DEGREE:
+            self.fail(f"degree {_parameter_degree(p) + _parameter_degree(q)} in the parameters exceeds the "
+                      f"maximum {settings.MAX_DEGREE}", tok)
         self.work += len(p) * len(q)
         if self.work > MAX_WORK:
             self.fail(f"the expression is too expensive to expand (more than {MAX_WORK} term products)", tok)
         out = {}
-        for (i1, j1, k1), c1 in p.items():
-            for (i2, j2, k2), c2 in q.items():
-                m = (i1 + i2, j1 + j2, k1 + k2)
+        for m1, c1 in p.items():
+            for m2, c2 in q.items():
+                m = _times(m1, m2)
                 out[m] = out.get(m, 0) + c1 * c2
         return self._clean(out, tok)
 
@@ -214,12 +233,15 @@ class _Parser:
         d = _degree(p)
         if d * n > settings.MAX_DEGREE:
             self.fail(f"degree {d}*{n} = {d * n} exceeds the maximum {settings.MAX_DEGREE}", tok)
-        if d == 0:
-            c = p.get((0, 0, 0), 0)
+        dp = _parameter_degree(p)
+        if dp * n > settings.MAX_DEGREE:
+            self.fail(f"degree {dp}*{n} = {dp * n} in the parameters exceeds the maximum {settings.MAX_DEGREE}", tok)
+        if d == 0 and dp == 0:
+            c = p.get(_ONE, 0)
             # Exact constants only: a float power overflows to inf, caught at the end.
             if c and not isinstance(c, float) and n * _bits(c) > MAX_BITS:
                 self.fail("a constant power grows beyond the supported size", tok)
-        result, base = {(0, 0, 0): Fraction(1)}, p
+        result, base = {_ONE: Fraction(1)}, p
         while n:  # binary exponentiation
             if n & 1:
                 result = self.mul(result, base, tok)
@@ -253,14 +275,15 @@ class _Parser:
             if tok[1] == "*":
                 poly = self.mul(poly, rhs, tok)
             else:
-                if any(m != (0, 0, 0) for m in rhs):
+                if any(m != _ONE for m in rhs):
                     self.fail("division by a non-constant expression "
-                              "(only division by a nonzero constant is allowed)", tok)
-                c = rhs.get((0, 0, 0), 0)
+                              "(only division by a nonzero constant is allowed, not by x, y, z or a parameter)",
+                              tok)
+                c = rhs.get(_ONE, 0)
                 if not c:
                     self.fail("division by zero", tok)
                 inv = c.inverse() if isinstance(c, Q5) else 1 / c if isinstance(c, float) else 1 / Fraction(c)
-                poly = self.mul(poly, {(0, 0, 0): inv}, tok)
+                poly = self.mul(poly, {_ONE: inv}, tok)
         return poly
 
     def unary(self):
@@ -308,15 +331,18 @@ class _Parser:
         tok = self.advance()
         kind, value, _ = tok
         if kind == "num":
-            return self._clean({(0, 0, 0): _number(tok, self)}, tok)
+            return self._clean({_ONE: _number(tok, self)}, tok)
         if kind == "name":
             if self.peek()[1] == "(":
                 self.fail(f"function call {value}(...) is not supported (no functions are defined)", tok)
             if value in _VARIABLES:
                 return {_VARIABLES[value]: Fraction(1)}
             if value in _CONSTANTS:
-                return {(0, 0, 0): _CONSTANTS[value]}
-            self.fail(f"unknown name {value!r}; accepted names are {_ACCEPTED_NAMES}", tok)
+                return {_ONE: _CONSTANTS[value]}
+            if self.parameters:
+                return {(0, 0, 0, ((value, 1),)): Fraction(1)}
+            self.fail(f"unknown name {value!r}; accepted names are {_ACCEPTED_NAMES} (other names are "
+                      "parameters, accepted by parse_parametric and the algebraic shape)", tok)
         if value == "(":
             self.depth += 1
             if self.depth > MAX_NESTING:
@@ -383,6 +409,51 @@ def parse(text):
     *Compilers*, 2nd ed., Sec. 4.4). Coefficients are exact in Q(sqrt5) until ``pi`` or
     ``sqrt2`` appear.
     """
+    exact = _parse_exact(text, parameters=False)
+    terms = {m[:3]: _float32_coefficient(c, m) for m, c in exact.items()}
+    _check_degree(terms, text)
+    return terms
+
+
+def parse_parametric(text):
+    """Parse an equation whose coefficients are polynomials in named parameters.
+
+    Every identifier other than ``x``, ``y``, ``z`` and the constants (``phi``, ``sqrt5``, ``pi``,
+    ``sqrt2``) is a parameter, e.g. ``R`` and ``r`` in
+    ``"(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)"``. Parameters may be multiplied and
+    raised to integer powers (total degree in the parameters at most ``settings.MAX_DEGREE``) but
+    not divided by. The degree of the surface counts ``x``, ``y``, ``z`` only.
+
+    Parameters
+    ----------
+    text : str
+        The equation (same grammar and limits as :func:`parse`).
+
+    Returns
+    -------
+    names : tuple of str
+        The parameters in sorted order (empty if there are none).
+    terms : dict[tuple[int, int, int], dict[tuple[int, ...], float]]
+        ``{(i, j, k): {(e_1, ..., e_n): c}}``: the coefficient of ``x^i y^j z^k`` is
+        ``sum c * p_1^e_1 ... p_n^e_n`` over its entries (``p`` in the order of ``names``).
+
+    Raises
+    ------
+    TypeError, ValueError
+        As :func:`parse`; a constant polynomial means degree 0 in x, y, z for every parameter value.
+    """
+    exact = _parse_exact(text, parameters=True)
+    names = tuple(sorted({name for m in exact for name, _ in m[3]}))
+    terms = {}
+    for m, c in exact.items():
+        powers = dict(m[3])
+        key = tuple(powers.get(name, 0) for name in names)
+        terms.setdefault(m[:3], {})[key] = _float32_coefficient(c, m)
+    _check_degree(terms, text)
+    return names, terms
+
+
+def _parse_exact(text, parameters):
     if not isinstance(text, str):
         raise TypeError(f"equation must be a str, got {type(text).__name__}")
     if len(text) > MAX_LENGTH:
@@ -390,29 +461,33 @@ def parse(text):
     if not text.strip():
         raise ValueError("equation: empty text (expected a polynomial in x, y, z such as 'x^2 + y^2 + z^2 - 1')")
     try:
-        exact = _Parser(text).parse()
+        return _Parser(text, parameters).parse()
     except RecursionError:  # belt and braces: MAX_NESTING keeps us well below the limit
         raise ValueError(f"equation: expression nested too deeply (limit {MAX_NESTING})") from None
-    terms = {}
-    for m, c in exact.items():
-        try:
-            value = float(c)
-        except OverflowError:  # an exact coefficient beyond float64
-            value = math.inf
-        if not math.isfinite(value) or abs(value) > FLOAT32_MAX:
-            raise ValueError(f"equation: coefficient {value!r} of {_monomial_name(m)} is not finite in float32 "
-                             f"(|c| must be at most {FLOAT32_MAX:.7g})")
-        if abs(value) < FLOAT32_TINY:
-            raise ValueError(f"equation: coefficient {value!r} of {_monomial_name(m)} underflows float32 "
-                             f"(nonzero |c| must be at least {FLOAT32_TINY:.7g})")
-        terms[m] = value
-    degree = _degree(terms)
-    if degree == 0:
+
+
+def _float32_coefficient(c, m):
+    """The exact coefficient ``c`` of internal monomial ``m`` rounded to float64, checked against float32."""
+    try:
+        value = float(c)
+    except OverflowError:  # an exact coefficient beyond float64
+        value = math.inf
+    if not math.isfinite(value) or abs(value) > FLOAT32_MAX:
+        raise ValueError(f"equation: coefficient {value!r} of {_monomial_name(m)} is not finite in float32 "
+                         f"(|c| must be at most {FLOAT32_MAX:.7g})")
+    if abs(value) < FLOAT32_TINY:
+        raise ValueError(f"equation: coefficient {value!r} of {_monomial_name(m)} underflows float32 "
+                         f"(nonzero |c| must be at least {FLOAT32_TINY:.7g})")
+    return value
+
+
+def _check_degree(terms, text):
+    if max((sum(m) for m in terms), default=0) == 0:
         raise ValueError(f"equation: {text.strip()[:60]!r} is a constant polynomial (degree 0) after expansion; "
                          "its zero set is not a surface")
-    return terms
 
 
 def _monomial_name(m):
-    parts = [f"{v}^{e}" if e > 1 else v for v, e in zip("xyz", m) if e]
+    parts = [f"{v}^{e}" if e > 1 else v for v, e in zip("xyz", m[:3]) if e]
+    parts += [f"{v}^{e}" if e > 1 else v for v, e in (m[3] if len(m) > 3 else ())]
     return "*".join(parts) or "the constant term"

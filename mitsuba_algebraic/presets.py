@@ -25,6 +25,7 @@ sarti_dodecic      12      [-3.5, 3.5]^3            Sarti 2001 / MathWorld "Sart
 import math
 
 from . import settings
+from .parametric import ParametricSurface
 from .surface import Surface
 
 #: Torus radii: distance of the tube centre from the z axis, and tube radius.
@@ -226,6 +227,17 @@ def sarti_dodecic():
     return f"243*({s12}) - 22*(x^2 + y^2 + z^2 + 1)^6", _box(3.5)
 
 
+#: Presets with natural parameters: name -> (equation in the parameters, default values). The
+#: algebraic shape exposes these parameters (float properties, ``mi.traverse`` keys); at the
+#: defaults the zero set is the preset's (Kummer's equation is multiplied by 3 - mu^2 to clear the
+#: denominator of lambda, so its coefficients are those of :func:`get` times 3 - mu^2).
+PARAMETERS = {
+    "sphere": ("x^2 + y^2 + z^2 - radius^2", {"radius": 1.0}),
+    "torus": ("(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)", {"R": TORUS_R, "r": TORUS_r}),
+    "kummer_quartic": ("(3 - mu^2)*(x^2 + y^2 + z^2 - mu^2)^2 - (3*mu^2 - 1)*((1 - z)^2 - 2*x^2)*((1 + z)^2 - 2*y^2)",
+                       {"mu": KUMMER_MU}),
+}
+
 _PRESETS = {f.__name__: f for f in (sphere, torus, clebsch_cubic, cayley_cubic, kummer_quartic,
                                      barth_sextic, togliatti_quintic, endrass_octic, chmutov,
                                      barth_decic, sarti_dodecic)}
@@ -251,6 +263,22 @@ def _lookup(name, degree):
         raise ValueError(f"preset {name!r} has a fixed degree; 'degree' is accepted only for "
                          f"{', '.join(_CONFIGURABLE_DEGREE)}")
     return _PRESETS[name](degree)
+
+
+def parametric(name, degree=None):
+    """Preset ``name`` with its natural parameters (see ``PARAMETERS``).
+
+    Returns
+    -------
+    (ParametricSurface or None, dict)
+        The parametric surface (``.bbox`` set) and the default parameter values, or
+        ``(None, {})`` for a preset without parameters (use :func:`get`).
+    """
+    _lookup(name, degree)  # validates name and degree
+    if name not in PARAMETERS:
+        return None, {}
+    text, defaults = PARAMETERS[name]
+    return ParametricSurface.from_equation(text, name=name, bbox=_lookup(name, None)[1]), dict(defaults)
 
 
 def get(name, degree=None):

@@ -13,6 +13,7 @@ import mitsuba as mi
 import numpy as np
 
 from . import intersect
+from . import parametric
 from . import presets
 from . import settings
 from . import surface as surface_module
@@ -24,6 +25,11 @@ VARIANT = mi.variant()
 #: or medium is rejected.
 PARAMETERS = ("equation", "surface", "surface_degree", "bbox_min", "bbox_max", "basis", "segments",
               "segment_length", "max_segments", "step", "root_finder", "to_world", "flip_normals")
+
+#: Names an equation parameter may not take: the plugin's own parameters and the keys the shape
+#: (a Mesh) puts in ``mi.traverse``.
+RESERVED_NAMES = PARAMETERS + ("bsdf", "interior", "exterior", "vertex_positions", "vertex_normals",
+                               "vertex_texcoords", "faces")
 
 _FLOAT_TYPES = (mi.Properties.Type.Float, mi.Properties.Type.Integer)
 
@@ -150,9 +156,15 @@ class AlgebraicShape(mi.Mesh):
 
     def __init__(self, props):
         name = props.id() or "algebraic"
-        self._check_properties(props)
+        self._parametric, defaults = self._read_parametric(props)
+        self._check_properties(props, self._parametric)
         mi.Mesh.__init__(self, name, 3, 1, props)
-        self.surface = self._read_surface(props)
+        if self._parametric is None:
+            self.surface = self._read_surface(props)
+            self._values = {}
+        else:
+            self._values = self._read_values(props, self._parametric, defaults)
+            self.surface = self._instantiate()
         self.preset = props.get("surface") if "surface" in props else None
         self.bbox_min, self.bbox_max = self._read_box(props, self.surface)
         self.method = self._read_method(props)
@@ -164,8 +176,9 @@ class AlgebraicShape(mi.Mesh):
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
-    def _check_properties(props):
+    def _check_properties(props, parametric_surface):
         """Reject unknown parameters and unsupported nested objects before Mitsuba attaches them."""
+        names = parametric_surface.names if parametric_surface is not None else ()
         unknown = []
         for key in props.keys():
             if props.type(key) == mi.Properties.Type.Object:
@@ -178,8 +191,14 @@ class AlgebraicShape(mi.Mesh):
                 if not isinstance(obj, (mi.BSDF, mi.Medium)):
                     raise ValueError(f"algebraic shape: unsupported nested object '{key}' ({type(obj).__name__}); "
                                      "accepted: a bsdf (and interior/exterior media)")
-            elif key not in PARAMETERS:
+            elif key not in PARAMETERS and key not in names:
                 unknown.append(key)
+        floats = [k for k in unknown if props.type(k) in _FLOAT_TYPES]
+        if floats:
+            uses = (f"the equation's parameters are {', '.join(names)}" if names
+                    else "the equation has no parameters")
+            raise ValueError(f"algebraic shape: float parameter(s) {', '.join(repr(k) for k in floats)} not used by "
+                             f"the equation ({uses}; accepted parameters: {', '.join(PARAMETERS)})")
         if unknown:
             raise ValueError(f"algebraic shape: unknown parameter(s) {', '.join(repr(k) for k in unknown)}; "
                              f"accepted parameters: {', '.join(PARAMETERS)} and a nested bsdf")
@@ -200,6 +219,59 @@ class AlgebraicShape(mi.Mesh):
             return intersect.Method(**args)
         except (TypeError, ValueError) as error:
             raise type(error)(f"algebraic shape: {str(error).removeprefix('Method: ')}") from error
+
+    @staticmethod
+    def _read_parametric(props):
+        """``(ParametricSurface, defaults)`` for an equation or preset with named parameters, else ``(None, {})``."""
+        string = (mi.Properties.Type.String,)
+        equation = _typed(props, "equation", string, None, "a string")
+        preset = _typed(props, "surface", string, None, "a string")
+        degree = _typed(props, "surface_degree", (mi.Properties.Type.Integer,), None, "an integer")
+        try:
+            if (equation is None) == (preset is None) or (equation is not None and degree is not None):
+                raise ValueError("invalid combination")
+            if preset is not None:
+                return presets.parametric(preset, degree=degree)
+            surface = parametric.ParametricSurface.from_equation(equation, name=props.id())
+        except ValueError:
+            AlgebraicShape._read_surface(props)  # raises the error message naming the parameter
+            raise
+        if not surface.names:
+            return None, {}
+        clash = [n for n in surface.names if n in RESERVED_NAMES]
+        if clash:
+            raise ValueError(f"algebraic shape: equation parameter name(s) {', '.join(map(repr, clash))} collide with "
+                             f"the shape's own parameters ({', '.join(RESERVED_NAMES)}); rename them in 'equation'")
+        return surface, {}
+
+    @staticmethod
+    def _read_values(props, surface, defaults):
+        """One opaque width-1 ``mi.Float`` per equation parameter (a float property, else the preset default)."""
+        values, missing = {}, []
+        for n in surface.names:
+            if n in props:
+                value = _typed(props, n, _FLOAT_TYPES, None, "a float (an equation parameter)")
+            elif n in defaults:
+                value = defaults[n]
+            else:
+                missing.append(n)
+                continue
+            if not math.isfinite(float(value)):
+                raise ValueError(f"algebraic shape: equation parameter '{n}' must be finite, got {value!r}")
+            values[n] = dr.opaque(mi.Float, float(value))
+        if missing:
+            raise ValueError(f"algebraic shape: equation parameter(s) {', '.join(map(repr, missing))} have no value; "
+                             "give each as a float property of the same name, e.g. "
+                             f"<float name=\"{missing[0]}\" value=\"1\"/> or \"{missing[0]}\": 1.0")
+        return values
+
+    def _instantiate(self):
+        """The detached search surface at the current parameter values (opaque Float64 coefficients)."""
+        try:
+            surface = self._parametric.surface(self._values, dr.float64_array_t(mi.Float))
+        except ValueError as error:
+            raise ValueError(f"algebraic shape '{self.id()}': {error}") from error
+        return surface
 
     @staticmethod
     def _read_surface(props):
@@ -259,13 +331,28 @@ class AlgebraicShape(mi.Mesh):
         params.update()
 
     def traverse(self, callback):
-        callback.put("to_world", self.to_world, mi.ParamFlags.NonDifferentiable)
+        # Moving the surface or changing its parameters moves silhouettes: differentiable and
+        # discontinuous, as the to_world of Mitsuba's native shapes.
+        flags = mi.ParamFlags.Differentiable | mi.ParamFlags.Discontinuous
+        callback.put("to_world", self.to_world, flags)
+        for name, value in self._values.items():
+            callback.put(name, value, flags)
         super().traverse(callback)
 
     def parameters_changed(self, keys=()):
         if "to_world" in keys:
             self._update_transform()
-        super().parameters_changed(list(keys))
+        changed = [k for k in keys if k in self._values]
+        for name in changed:
+            value = self._values[name]
+            if dr.width(value) != 1:
+                raise ValueError(f"algebraic shape '{self.id()}': equation parameter '{name}' must be a single "
+                                 f"value (width 1), got width {dr.width(value)}")
+            # A literal would be baked into the traced code: every new value would recompile.
+            dr.make_opaque(value)
+        if changed:
+            self.surface = self._instantiate()
+        super().parameters_changed([k for k in keys if k not in self._values])
 
     def bbox(self):
         """World-space bounding box of the shape's box under ``to_world`` (an ``mi.BoundingBox3f``)."""
@@ -275,12 +362,40 @@ class AlgebraicShape(mi.Mesh):
     def _intersect(self, ray, active):
         """First hit ``(t, hit)`` of world rays, found in object space; ``d`` is not renormalised
         there, so the object-space t is the world-space t."""
+        # The root search is never differentiated (nor recorded on the AD tape): its t is piecewise
+        # constant in the parameters; compute_surface_interaction attaches the derivative (IFT).
+        with dr.suspend_grad():
+            o = self._to_object @ ray.o
+            d = self._to_object @ ray.d
+            t, hit = intersect.intersect(self.surface, self.method, o, d, ray.maxt, self.bbox_min, self.bbox_max,
+                                         active)
+            hit = hit & active & (t <= ray.maxt)
+            return dr.select(hit, t, dr.inf), hit
+
+    def _attached_surface(self):
+        """The surface whose coefficients carry the gradients of the equation parameters (if any has them)."""
+        if self._parametric is not None and dr.grad_enabled(list(self._values.values())):
+            return self._parametric.attached(self.surface, self._values)
+        return self.surface
+
+    def _attach_distance(self, ray, t, surface, valid):
+        """``t`` with the derivative of the root by the implicit function theorem; primal value unchanged.
+
+        For ``g(t; theta) = f(o + t d; theta)``, ``o`` and ``d`` the object-space ray (through the
+        attached world-to-object transform), one Newton step ``t - (g - detach(g)) / detach(g')``
+        at the detached root has the value ``t`` and the derivative ``dt = -dg / g'`` with
+        ``g' = grad f . d``. Where ``g'`` is 0 (a tangent ray, a singular point) the derivative is
+        unbounded and left at 0.
+        """
+        if not dr.grad_enabled(ray, self.to_world) and surface is self.surface:
+            return t
         o = self._to_object @ ray.o
         d = self._to_object @ ray.d
-        t, hit = intersect.intersect(self.surface, self.method, o, d, ray.maxt, self.bbox_min, self.bbox_max,
-                                     active)
-        hit = hit & active & (t <= ray.maxt)
-        return dr.select(hit, t, dr.inf), hit
+        po = o + dr.detach(t) * d
+        g = surface.evaluate(po.x, po.y, po.z)
+        slope = dr.detach(dr.dot(mi.Vector3f(*self.surface.gradient(*dr.detach(po))), dr.detach(d)))
+        ok = valid & (slope != 0)
+        return dr.select(ok, t - (g - dr.detach(g)) / dr.select(ok, slope, 1.0), t)
 
     def ray_intersect_preliminary(self, ray, prim_index=0, active=True):
         """First intersection of world-space rays with the surface.
@@ -328,10 +443,11 @@ class AlgebraicShape(mi.Mesh):
             ``dp_dv``; ``wi`` in the local frame; ``time``, ``wavelengths``, ``shape``, ``prim_index``.
         """
         valid = mi.Bool(active) & dr.isfinite(pi.t)
-        t = dr.select(valid, pi.t, 0.0)
+        surface = self._attached_surface()
+        t = self._attach_distance(ray, dr.detach(dr.select(valid, pi.t, 0.0)), surface, valid)
         p = ray(t)
         po = self._to_object @ p
-        grad = mi.Vector3f(*self.surface.gradient(po.x, po.y, po.z))
+        grad = mi.Vector3f(*surface.gradient(po.x, po.y, po.z))
 
         n = dr.normalize(mi.Vector3f(self.to_world @ mi.Normal3f(grad)))
         degenerate = ~dr.all(dr.isfinite(n)) | (dr.squared_norm(grad) == 0)
@@ -401,6 +517,7 @@ class AlgebraicShape(mi.Mesh):
             f"  basis = {m.basis}, segments = {m.segments}, segment_length = {m.segment_length}, "
             f"max_segments = {m.max_segments}, step = {m.step}, root_finder = {m.root_finder},",
             f"  flip_normals = {self.flip_normals},",
+            *([f"  parameters = {dict((n, float(v[0])) for n, v in self._values.items())},"] if self._values else []),
             "  to_world = " + str(self.to_world).replace("\n", "\n  ") + ",",
             "  bsdf = " + str(self.bsdf()).replace("\n", "\n  "),
             "]",

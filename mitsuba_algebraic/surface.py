@@ -127,8 +127,14 @@ def _validate_terms(terms):
             raise TypeError(f"Surface: term key {m!r} must be a tuple of three ints (i, j, k)")
         if min(m) < 0:
             raise ValueError(f"Surface: term key {m!r} has a negative exponent")
+        if _is_parameter_value(c):
+            # A coefficient that depends on equation parameters: kept (its value may be 0 now but not
+            # after the next edit), never read back here (it may be AD-attached).
+            clean[tuple(int(e) for e in m)] = c
+            continue
         if isinstance(c, bool) or not isinstance(c, Real):
-            raise TypeError(f"Surface: coefficient of {m!r} must be a real number, got {type(c).__name__}")
+            raise TypeError(f"Surface: coefficient of {m!r} must be a real number or a width-1 Dr.Jit Float, "
+                            f"got {type(c).__name__}")
         c = float(c)
         if not math.isfinite(c) or abs(c) > parser.FLOAT32_MAX:
             raise ValueError(f"Surface: coefficient {c!r} of {m!r} is not finite in float32")
@@ -140,6 +146,26 @@ def _validate_terms(terms):
     if degree > settings.MAX_DEGREE:
         raise ValueError(f"Surface: degree {degree} exceeds settings.MAX_DEGREE = {settings.MAX_DEGREE}")
     return dict(sorted(clean.items(), key=lambda mc: (-sum(mc[0]), tuple(-e for e in mc[0])))), degree
+
+
+def _is_parameter_value(c):
+    """Whether ``c`` is a Dr.Jit floating-point scalar array of width 1 (a parameter-valued coefficient)."""
+    return dr.is_array_v(c) and dr.is_float_v(c) and dr.depth_v(c) == 1 and dr.width(c) == 1
+
+
+def _as_float(c):
+    """A coefficient as a Python float (reads a Dr.Jit coefficient back; outside kernels only)."""
+    return float(dr.detach(c)[0]) if dr.is_array_v(c) else c
+
+
+def _cast_plan(plan, array_type, convert):
+    """``plan`` with every Dr.Jit coefficient converted by ``convert(c)`` (others unchanged)."""
+    gx, gy, gz, outer = plan
+
+    def leaf(c):
+        return convert(c) if dr.is_array_v(c) and type(c) is not array_type else c
+
+    return gx, gy, gz, [(k, [(j, [(i, leaf(c)) for i, c in xs]) for j, xs in ys]) for k, ys in outer]
 
 
 def _validate_bbox(bbox):
@@ -173,8 +199,11 @@ class Surface:
 
     Parameters
     ----------
-    terms : dict[tuple[int, int, int], float]
-        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped).
+    terms : dict[tuple[int, int, int], float or Dr.Jit Float]
+        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped). A coefficient may
+        be a width-1 Dr.Jit Float (e.g. an opaque value computed from equation parameters, see
+        :mod:`mitsuba_algebraic.parametric`): it enters traced code as a variable, not a literal, so
+        changing it does not recompile kernels, and it carries AD gradients.
     name : str
         Display name.
     bbox : None or ((xmin, ymin, zmin), (xmax, ymax, zmax))
@@ -239,9 +268,11 @@ class Surface:
         if plan is None:
             result = 0.0
         elif is_dr:
-            result = _run(plan, x, y, z, lambda a, b: a * b, dr.fma)
+            # Parameter-valued coefficients follow the precision of the coordinates.
+            ref = type(max((v for v in (x, y, z) if dr.is_array_v(v)), key=dr.width))
+            result = _run(_cast_plan(plan, ref, ref), x, y, z, lambda a, b: a * b, dr.fma)
         else:
-            result = _run(plan, x, y, z, lambda a, b: a * b, lambda a, b, c: a * b + c)
+            result = _run(_cast_plan(plan, None, _as_float), x, y, z, lambda a, b: a * b, lambda a, b, c: a * b + c)
         # A constant (e.g. a linear term's derivative) is broadcast to the input's kind;
         # `type(...) is float` because np.float64 is a float subclass.
         if type(result) is float:
@@ -309,7 +340,7 @@ class Surface:
     def to_string(self):
         """The expanded polynomial as an equation string that :func:`parser.parse` reads
         back to exactly the same terms (coefficients printed with ``repr``)."""
-        return "".join(_term_string(m, c, n == 0) for n, (m, c) in enumerate(self.terms.items()))
+        return "".join(_term_string(m, _as_float(c), n == 0) for n, (m, c) in enumerate(self.terms.items()))
 
     def __repr__(self):
         text = self.to_string()
