@@ -223,3 +223,46 @@ def test_fuzz_only_surfaces_or_value_errors():
             assert 1 <= surface.degree <= settings.MAX_DEGREE
             outcomes["surface"] += 1
     assert outcomes["surface"] > 20 and outcomes["error"] > 2000  # both paths were exercised
+
+
+# --- named parameters ------------------------------------------------------------------------
+TORUS_PARAMETRIC = "(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)"
+
+
+def _substitute(names, terms, values):
+    return {m: sum(c * np.prod([values[n] ** e for n, e in zip(names, exps)]) for exps, c in poly.items())
+            for m, poly in terms.items()}
+
+
+@pytest.mark.parametrize("R, r", [(1.0, 0.4), (1.25, 0.5), (3.0, 2.0)])
+def test_parametric_coefficients_equal_the_literal_equation(R, r):
+    names, terms = parser.parse_parametric(TORUS_PARAMETRIC)
+    assert names == ("R", "r")
+    # Reference: the same text with the values written in as literals, parsed exactly.
+    literal = parser.parse(TORUS_PARAMETRIC.replace("R", repr(R)).replace("r", repr(r)))
+    got = {m: c for m, c in _substitute(names, terms, {"R": R, "r": r}).items() if c != 0.0}
+    assert got.keys() == literal.keys()
+    for m, c in literal.items():
+        assert got[m] == pytest.approx(c, rel=1e-12)
+
+
+def test_degree_counts_only_x_y_z():
+    names, terms = parser.parse_parametric("a^5*x^2 + b*y - c^3")
+    assert names == ("a", "b", "c")
+    assert max(sum(m) for m in terms) == 2
+    assert terms[(0, 0, 0)] == {(0, 0, 3): -1.0}
+
+
+@pytest.mark.parametrize("text, message", [
+    ("x/R", "division by a non-constant"),
+    ("x + R^25", "in the parameters exceeds"),
+    ("R^2 - 1", "constant polynomial"),
+])
+def test_parametric_errors(text, message):
+    with pytest.raises(ValueError, match=message):
+        parser.parse_parametric(text)
+
+
+def test_plain_parse_rejects_parameters_naming_them():
+    with pytest.raises(ValueError, match="unknown name 'R'.*parameters"):
+        parser.parse("x^2 - R")

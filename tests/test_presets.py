@@ -257,3 +257,21 @@ CLEBSCH_LINES = [
     ((0, 1 / 3, 2 / 3), (1, 0, -1)),
     ((0, 0, -1 / 3), (1, 0, 3)),
 ]
+
+
+@pytest.mark.parametrize("name", sorted(presets.PARAMETERS))
+def test_parametric_presets_at_their_defaults_are_the_presets(name):
+    # Same zero set: the coefficients are proportional (Kummer's by 3 - mu^2, the others by 1).
+    surface, defaults = presets.parametric(name)
+    assert set(surface.names) == set(defaults)
+    got = surface.coefficient_values(defaults)
+    expected = presets.get(name).terms
+    assert got.keys() == expected.keys()
+    ratio = got[next(iter(expected))] / next(iter(expected.values()))
+    for m, c in expected.items():
+        assert got[m] == pytest.approx(ratio * c, rel=1e-12)
+    assert ratio == pytest.approx(3 - presets.KUMMER_MU ** 2 if name == "kummer_quartic" else 1.0, rel=1e-12)
+
+
+def test_presets_without_parameters_have_none():
+    assert presets.parametric("barth_sextic") == (None, {})

@@ -314,3 +314,97 @@ def test_traverse_update_of_to_world_moves_the_hit():
     # Closed form: the unit sphere now centred at z = 1.5 is hit at t = 5 - 2.5.
     assert np.allclose(np.array(alg.ray_intersect_preliminary(ray).t), 2.5, atol=T_TOL)
     assert np.allclose(np3(alg.bbox().max).ravel(), [1.1, 1.1, 2.6], atol=1e-5)
+
+
+# --- named equation parameters -------------------------------------------------------------------
+RADIUS_SPHERE = dict(equation="x^2 + y^2 + z^2 - R^2", **BOX)
+
+
+def test_equation_parameter_sets_the_surface():
+    ray = mi.Ray3f(mi.Point3f(0, 0, 5), mi.Vector3f(0, 0, -1))
+    alg = load_shape(**RADIUS_SPHERE, R=0.5)
+    assert np.allclose(np.array(alg.ray_intersect_preliminary(ray).t), 4.5, atol=T_TOL)  # 5 - R
+
+
+def test_equation_parameter_from_xml():
+    alg = mi.load_string("""<scene version="3.0.0"><shape type="algebraic" id="s">
+        <string name="equation" value="x^2 + y^2 + z^2 - R^2"/><float name="R" value="0.75"/>
+        <point name="bbox_min" value="-1.1, -1.1, -1.1"/><point name="bbox_max" value="1.1, 1.1, 1.1"/>
+        </shape></scene>""").shapes()[0]
+    assert mi.traverse(alg)["R"][0] == pytest.approx(0.75)
+
+
+@pytest.mark.parametrize("params, words", [
+    (dict(), ("'R'", "no value", "<float name=\"R\"")),
+    (dict(R=1.0, Q=2.0), ("'Q'", "not used", "parameters are R")),
+    (dict(R=1.0, equation="x^2 + y^2 + z^2 - step^2"), ("'step'", "collide")),
+    (dict(R="one"), ("'R'", "must be a float")),
+])
+def test_bad_equation_parameters_are_rejected_naming_them(params, words):
+    with pytest.raises(Exception) as info:
+        load_shape(**{**RADIUS_SPHERE, **params})
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_float_property_without_parameters_in_the_equation_is_rejected():
+    with pytest.raises(Exception, match="'R' not used by the equation .the equation has no parameters"):
+        load_shape(**sphere_dict(R=1.0))
+
+
+@pytest.mark.parametrize("preset, defaults", [
+    ("torus", {"R": 1.0, "r": 0.4}), ("kummer_quartic", {"mu": 1.3}), ("sphere", {"radius": 1.0})])
+def test_presets_expose_their_parameters(preset, defaults):
+    scene, alg, _ = scene_with(shape_dict(surface=preset))
+    params = mi.traverse(scene)
+    for name, value in defaults.items():
+        assert params[f"alg.{name}"][0] == pytest.approx(value)
+        assert params.flags(f"alg.{name}") & mi.ParamFlags.NonDifferentiable == 0
+
+
+def _render(scene):
+    return np.array(mi.render(scene, seed=1, spp=2))
+
+
+def _torus_scene(**torus):
+    return mi.load_dict({
+        "type": "scene", "integrator": {"type": "algebraic_path", "max_depth": 3},
+        "sensor": {"type": "perspective", "fov": 40,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0, -3, 2], target=[0, 0, 0], up=[0, 0, 1]),
+                   "film": {"type": "hdrfilm", "width": 24, "height": 16}},
+        "light": {"type": "constant"},
+        "alg": {"type": "algebraic", "surface": "torus", **torus}})
+
+
+def test_parameter_edited_through_traverse_renders_like_a_fresh_load():
+    scene = _torus_scene()
+    params = mi.traverse(scene)
+    params["alg.R"] = 0.8
+    params["alg.r"] = 0.3
+    params.update()
+    edited = _render(scene)
+    fresh = _render(_torus_scene(R=0.8, r=0.3))
+    assert np.abs(edited - _render(_torus_scene())).max() > 0.05  # the edit changed the image
+    # Mitsuba's film accumulation alone differs by up to ~5e-7 between identical renders.
+    assert np.abs(edited - fresh).max() < 1e-5
+
+
+def test_editing_a_parameter_compiles_no_kernel():
+    scene = _torus_scene()
+    params = mi.traverse(scene)
+    _render(scene)
+    params["alg.r"] = 0.35  # first edit: may compile the update's own small kernels
+    params.update()
+    _render(scene)
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clears the history
+        params["alg.r"] = 0.3
+        params["alg.R"] = 0.9
+        params.update()
+        _render(scene)
+        kernels = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert kernels
+    assert all(k["cache_hit"] for k in kernels)

@@ -210,3 +210,19 @@ def test_constructor_validates_name_and_mixed_inputs(variant):
         s.evaluate(mi.Float(1.0), np.ones(1), 0.0)
     with pytest.raises(TypeError, match="numpy-convertible"):
         s.evaluate("a", 0.0, 0.0)
+
+
+def test_drjit_coefficients_evaluate_like_float_coefficients():
+    # Parameter-valued coefficients (width-1 Float64) against numpy's float64 polyval of the terms.
+    barth = presets.get("barth_sextic")
+    opaque = Surface({m: dr.opaque(dr.llvm.ad.Float64, c) for m, c in barth.terms.items()})
+    rng = np.random.default_rng(5)
+    x, y, z = rng.uniform(-2, 2, (3, 200))
+    expected = sum(c * x ** i * y ** j * z ** k for (i, j, k), c in barth.terms.items())
+    got32 = np.array(opaque.evaluate(dr.llvm.ad.Float(x), dr.llvm.ad.Float(y), dr.llvm.ad.Float(z)))
+    got64 = np.array(opaque.evaluate(dr.llvm.ad.Float64(x), dr.llvm.ad.Float64(y), dr.llvm.ad.Float64(z)))
+    scale = sum(abs(c) * np.abs(x) ** i * np.abs(y) ** j * np.abs(z) ** k for (i, j, k), c in barth.terms.items())
+    assert np.all(np.abs(got64 - expected) <= 1e-13 * scale)
+    assert np.all(np.abs(got32 - expected) <= 1e-5 * scale)  # float32 inputs: coefficients cast to float32
+    assert np.allclose(opaque.evaluate(x, y, z), expected, rtol=0, atol=1e-12 * scale.max())
+    assert opaque.to_string() == barth.to_string()
