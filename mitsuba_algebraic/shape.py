@@ -362,8 +362,11 @@ class AlgebraicShape(mi.Mesh):
             if dr.width(value) != 1:
                 raise ValueError(f"algebraic shape '{self.id()}': equation parameter '{name}' must be a single "
                                  f"value (width 1), got width {dr.width(value)}")
-            # A literal would be baked into the traced code: every new value would recompile.
-            dr.make_opaque(value)
+            # A literal would be baked into the traced code: every new value would recompile. (Only
+            # the AD step reads the values, the search reads opaque coefficients; an AD-attached value
+            # is left alone: making it opaque would add an AD edge outside prb's isolate_grad scope.)
+            if not dr.grad_enabled(value):
+                dr.make_opaque(value)
         if changed:
             self.surface = self._instantiate()
         super().parameters_changed([k for k in keys if k not in self._values])
@@ -386,13 +389,27 @@ class AlgebraicShape(mi.Mesh):
             hit = hit & active & (t <= ray.maxt)
             return dr.select(hit, t, dr.inf), hit
 
-    def _attached_surface(self):
+    def differentiable_state(self):
+        """The variables the interaction is differentiated by: ``(to_world matrix, its inverse transpose,
+        equation parameter values)``. Callers that dispatch ``compute_surface_interaction`` through a
+        symbolic call (``dr.switch``) pass it as an argument (``state=``): forward-mode AD cannot follow
+        variables a symbolic call captures implicitly."""
+        return self.to_world.matrix, self.to_world.inverse_transpose, tuple(self._values.values())
+
+    def _unpack(self, state):
+        """``(to_world, to_object, values)`` from :meth:`differentiable_state`'s tuple (None: the attributes)."""
+        if state is None:
+            return self.to_world, self._to_object, self._values
+        to_world = mi.Transform4f(state[0], state[1])
+        return to_world, to_world.inverse(), dict(zip(self._values, state[2]))
+
+    def _attached_surface(self, values):
         """The surface whose coefficients carry the gradients of the equation parameters (if any has them)."""
-        if self._parametric is not None and dr.grad_enabled(list(self._values.values())):
-            return self._parametric.attached(self.surface, self._values)
+        if self._parametric is not None and dr.grad_enabled(list(values.values())):
+            return self._parametric.attached(self.surface, values)
         return self.surface
 
-    def _attach_distance(self, ray, t, surface, valid):
+    def _attach_distance(self, ray, t, surface, valid, to_world, to_object):
         """``t`` with the derivative of the root by the implicit function theorem; primal value unchanged.
 
         For ``g(t; theta) = f(o + t d; theta)``, ``o`` and ``d`` the object-space ray (through the
@@ -401,10 +418,10 @@ class AlgebraicShape(mi.Mesh):
         ``g' = grad f . d``. Where ``g'`` is 0 (a tangent ray, a singular point) the derivative is
         unbounded and left at 0.
         """
-        if not dr.grad_enabled(ray, self.to_world) and surface is self.surface:
+        if not dr.grad_enabled(ray, to_world) and surface is self.surface:
             return t
-        o = self._to_object @ ray.o
-        d = self._to_object @ ray.d
+        o = to_object @ ray.o
+        d = to_object @ ray.d
         po = o + dr.detach(t) * d
         g = surface.evaluate(po.x, po.y, po.z)
         slope = dr.detach(dr.dot(mi.Vector3f(*self.surface.gradient(*dr.detach(po))), dr.detach(d)))
@@ -443,7 +460,7 @@ class AlgebraicShape(mi.Mesh):
         """Whether world-space rays hit the surface within ``ray.maxt`` (an ``mi.Bool``)."""
         return self._intersect(ray, mi.Bool(active))[1]
 
-    def compute_surface_interaction(self, ray, pi, ray_flags=mi.RayFlags.All, active=True):
+    def compute_surface_interaction(self, ray, pi, ray_flags=mi.RayFlags.All, active=True, state=None):
         """Full surface interaction at the preliminary hit ``pi`` of ``ray``.
 
         Every field is computed regardless of ``ray_flags`` (all of them are cheap next to the
@@ -457,13 +474,14 @@ class AlgebraicShape(mi.Mesh):
             ``dp_dv``; ``wi`` in the local frame; ``time``, ``wavelengths``, ``shape``, ``prim_index``.
         """
         valid = mi.Bool(active) & dr.isfinite(pi.t)
-        surface = self._attached_surface()
-        t = self._attach_distance(ray, dr.detach(dr.select(valid, pi.t, 0.0)), surface, valid)
+        to_world, to_object, values = self._unpack(state)
+        surface = self._attached_surface(values)
+        t = self._attach_distance(ray, dr.detach(dr.select(valid, pi.t, 0.0)), surface, valid, to_world, to_object)
         p = ray(t)
-        po = self._to_object @ p
+        po = to_object @ p
         grad = mi.Vector3f(*surface.gradient(po.x, po.y, po.z))
 
-        n = dr.normalize(mi.Vector3f(self.to_world @ mi.Normal3f(grad)))
+        n = dr.normalize(mi.Vector3f(to_world @ mi.Normal3f(grad)))
         degenerate = ~dr.all(dr.isfinite(n)) | (dr.squared_norm(grad) == 0)
         n = dr.select(degenerate, -ray.d, n)
         if self.flip_normals:
@@ -500,8 +518,8 @@ class AlgebraicShape(mi.Mesh):
         si.p = p
         si.n = mi.Normal3f(n)
         si.uv = uv
-        si.dp_du = self.to_world @ du
-        si.dp_dv = self.to_world @ dv
+        si.dp_du = to_world @ du
+        si.dp_dv = to_world @ dv
         # Shading frame aligned with dp_du (as Mitsuba's initialize_sh_frame), so anisotropic
         # BSDFs follow the parameterisation; any frame about n where dp_du vanishes (poles).
         s_axis = si.dp_du - n * dr.dot(n, si.dp_du)

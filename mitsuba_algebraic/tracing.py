@@ -210,6 +210,14 @@ def compute_surface_interaction(pi, ray, shapes, ray_flags=mi.RayFlags.All, acti
     index = _algebraic_index(pi, shapes, active)
     algebraic = index > 0
     si = native("compute_surface_interaction")(pi, ray, ray_flags, active & ~algebraic)
+    if dr.grad_enabled([shape.differentiable_state() for shape in shapes]):
+        # Differentiated shapes: one masked call per shape. Through a symbolic call (dr.switch),
+        # forward-mode AD cannot follow the shape variables it captures implicitly (Dr.Jit raises),
+        # and passing them as arguments breaks reverse mode inside prb's loop.
+        for i, shape in enumerate(shapes):
+            lanes = algebraic & (index == i + 1)
+            si[lanes] = shape.compute_surface_interaction(ray, pi, ray_flags, lanes)
+        return si
     targets = [functools.partial(_shape_interaction, shape) for shape in shapes]
     si_shape = dr.switch(index - 1, targets, ray, pi, ray_flags, algebraic)
     si[algebraic] = si_shape
