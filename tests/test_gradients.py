@@ -9,6 +9,7 @@ whole derivative of the image. References: central finite differences of renders
 """
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 import pytest
 
 #: Central-difference step. The images are smooth in the parameters: the O(h^2) truncation
@@ -17,8 +18,12 @@ FD_STEP = 1e-2
 #: AD vs central differences, relative: measured 1e-4..1e-3 (truncation); 1e-2 still fails for
 #: any missing term (a lost dt/dtheta changes these gradients by 30-100 %).
 FD_RTOL = 1e-2
+#: prb's differential pass draws its own seed (Mitsuba refuses the primal one), so its pixel
+#: sample positions differ from the primal renders' and AD differs from central differences by
+#: that noise: measured up to 0.5 % at 12x12 pixels, 1 spp.
+PRB_RTOL = 2e-2
 #: Algebraic vs native sphere gradients, relative: two different float32 intersections (the
-#: march's root vs Mitsuba's quadratic) of the same surface; measured below 1e-3.
+#: march's root vs Mitsuba's quadratic) of the same surface, the same samples; measured below 1e-4.
 NATIVE_RTOL = 1e-2
 
 
@@ -31,6 +36,23 @@ def _inside_scene(shape, origin, target, integrator="algebraic_path", size=12):
                    "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"}},
                    "sampler": {"type": "independent", "sample_count": 1}},
         "light": {"type": "point", "position": origin, "intensity": {"type": "rgb", "value": 1.0}},
+        "shape": shape,
+    })
+
+
+def _outside_scene(shape, integrator):
+    """A sphere of radius 2 seen from outside filling the view, lit by a smooth environment map:
+    no silhouettes, and its reflected rays never meet the (convex) sphere again."""
+    v, u = np.meshgrid(np.linspace(0, 1, 16), np.linspace(0, 1, 32), indexing="ij")
+    env = np.stack([0.2 + u, 0.3 + v, 0.5 + 0.5 * u * v], axis=-1).astype(np.float32)
+    return mi.load_dict({
+        "type": "scene",
+        "integrator": {"type": integrator, "max_depth": 2},
+        "sensor": {"type": "perspective", "fov": 30,
+                   "to_world": mi.ScalarTransform4f().look_at(origin=[0.2, 0.1, 4], target=[0, 0, 0], up=[0, 1, 0]),
+                   "film": {"type": "hdrfilm", "width": 12, "height": 12, "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 1}},
+        "env": {"type": "envmap", "bitmap": mi.Bitmap(env)},
         "shape": shape,
     })
 
@@ -48,14 +70,19 @@ def _render_mean(scene, params, key, value):
     return dr.mean(mi.render(scene, params, seed=3, spp=1), axis=None)
 
 
-def _gradients(scene, key, make, x0):
-    """(forward-mode, backward-mode, central-difference) d mean(image) / dx at x0."""
+BOTH = ("forward", "backward")
+
+
+def _gradients(scene, key, make, x0, modes=BOTH):
+    """(forward-mode, backward-mode, central-difference) d mean(image) / dx at x0 (None: mode not run)."""
     params = mi.traverse(scene)
-    x = mi.Float(x0)
-    dr.enable_grad(x)
-    loss = _render_mean(scene, params, key, make(x))
-    dr.forward(x)
-    forward = dr.grad(loss).array[0]
+    forward = None
+    if "forward" in modes:
+        x = mi.Float(x0)
+        dr.enable_grad(x)
+        loss = _render_mean(scene, params, key, make(x))
+        dr.forward(x)
+        forward = dr.grad(loss).array[0]
     x = mi.Float(x0)
     dr.enable_grad(x)
     loss = _render_mean(scene, params, key, make(x))
@@ -64,6 +91,10 @@ def _gradients(scene, key, make, x0):
     with dr.suspend_grad():
         plus = _render_mean(scene, params, key, make(mi.Float(x0 + FD_STEP))).array[0]
         minus = _render_mean(scene, params, key, make(mi.Float(x0 - FD_STEP))).array[0]
+    # Leaves the shape with a detached value: a gradient-enabled one would keep this scene alive
+    # (through the AD graph, which Python's garbage collector cannot see) and break forward mode
+    # in later scenes (see the README, "Differentiable rendering").
+    _render_mean(scene, params, key, make(mi.Float(x0)))
     return forward, backward, (plus - minus) / (2 * FD_STEP)
 
 
@@ -100,27 +131,66 @@ def _scaled(make, radius):
     return lambda x: make(x) @ mi.Transform4f().scale(radius)
 
 
+#: Forward mode of a to_world *scale* under prb raises inside Dr.Jit ("edge ... lies outside of
+#: the current dr.isolate_grad() scope"; README, "Differentiable rendering"): reverse mode only.
+PRB_CASES = {"sphere_parameter": BOTH, "sphere_translation": BOTH, "sphere_scale": ("backward",),
+             "torus_r": BOTH}
+
+
+@pytest.mark.parametrize("case", PRB_CASES)
+def test_prb_gradients_match_central_differences(case):
+    shape, origin, target, key, make, x0 = CASES[case]
+    forward, backward, fd = _gradients(_inside_scene(shape, origin, target, integrator="prb"), key, make, x0,
+                                       modes=PRB_CASES[case])
+    assert abs(fd) > 1e-3
+    if forward is not None:
+        assert forward == pytest.approx(fd, rel=PRB_RTOL)
+    assert backward == pytest.approx(fd, rel=PRB_RTOL)
+
+
+@pytest.mark.parametrize("case", ("sphere_parameter", "torus_r"))
+def test_prbvolpath_backward_gradients_match_central_differences(case):
+    # prbvolpath itself supports reverse mode only (it raises in forward mode).
+    shape, origin, target, key, make, x0 = CASES[case]
+    scene = _inside_scene(shape, origin, target, integrator="prbvolpath")
+    _, backward, fd = _gradients(scene, key, make, x0, modes=("backward",))
+    assert backward == pytest.approx(fd, rel=PRB_RTOL)
+
+
+def _scaled(make, radius):
+    return lambda x: make(x) @ mi.Transform4f().scale(radius)
+
+
+@pytest.mark.parametrize("integrator, view", [("prb", "inside"), ("prb_basic", "outside")])
 @pytest.mark.parametrize("make, x0", [(_translate, 0.0), (_scale, 1.0)], ids=["translation", "scale"])
-def test_gradients_equal_those_of_the_native_sphere(make, x0):
-    # The same sphere of radius 1.5: a unit sphere under to_world = make(x) @ scale(1.5).
-    origin, target = [0.3, -0.2, 0.1], [1, 1, 0.5]
-    algebraic = _gradients(_inside_scene(_sphere(R=1.0), origin, target), "shape.to_world", _scaled(make, 1.5), x0)
-    native = _gradients(_inside_scene({"type": "sphere", "flip_normals": True}, origin, target),
-                        "shape.to_world", _scaled(make, 1.5), x0)
+def test_gradients_equal_those_of_the_native_sphere(integrator, view, make, x0):
+    # The same sphere: a unit sphere under to_world = make(x) @ scale(radius).
+    if view == "inside":
+        radius, build = 1.5, lambda shape: _inside_scene(shape, [0.3, -0.2, 0.1], [1, 1, 0.5], integrator)
+    else:
+        radius, build = 2.0, lambda shape: _outside_scene(shape, integrator)
+    modes = BOTH if make is _translate else ("backward",)  # see PRB_CASES
+    algebraic = _gradients(build(_sphere(R=1.0, flip_normals=view == "inside")), "shape.to_world",
+                           _scaled(make, radius), x0, modes)
+    native = _gradients(build({"type": "sphere", "flip_normals": view == "inside"}), "shape.to_world",
+                        _scaled(make, radius), x0, modes)
+    assert abs(native[1]) > 1e-3
+    assert algebraic[1] == pytest.approx(native[1], rel=NATIVE_RTOL)
+    if algebraic[0] is not None:
+        assert algebraic[0] == pytest.approx(native[0], rel=NATIVE_RTOL)
+
+
+@pytest.mark.parametrize("integrator", ["prb", "prb_basic"])
+def test_radius_gradient_equals_the_native_sphere_scale_gradient(integrator):
+    # Centred at the origin, radius R and a native unit sphere scaled by R are the same surface.
+    algebraic = _gradients(_outside_scene(_sphere(R=2.0, flip_normals=False), integrator), "shape.R",
+                           lambda x: x, 2.0)
+    native = _gradients(_outside_scene({"type": "sphere"}, integrator), "shape.to_world", _scale, 2.0,
+                        ("backward",))
     # Against the native backward gradient: on Mitsuba 3.9.1 the native sphere's forward-mode
     # gradient of a to_world scale comes out 0 (its backward one matches central differences).
     assert abs(native[1]) > 1e-3
     assert algebraic[0] == pytest.approx(native[1], rel=NATIVE_RTOL)
-    assert algebraic[1] == pytest.approx(native[1], rel=NATIVE_RTOL)
-
-
-def test_radius_gradient_equals_the_native_sphere_scale_gradient():
-    # Centred at the origin, radius R and a native unit sphere scaled by R are the same surface.
-    origin, target = [0.3, -0.2, 0.1], [1, 1, 0.5]
-    algebraic = _gradients(_inside_scene(_sphere(R=1.5), origin, target), "shape.R", lambda x: x, 1.5)
-    native = _gradients(_inside_scene({"type": "sphere", "flip_normals": True}, origin, target),
-                        "shape.to_world", _scale, 1.5)
-    assert abs(native[1]) > 1e-3
     assert algebraic[1] == pytest.approx(native[1], rel=NATIVE_RTOL)
 
 
