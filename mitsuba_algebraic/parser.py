@@ -8,7 +8,11 @@ A hand-written tokenizer and recursive-descent parser; scene text is never passe
     unary   := ('+' | '-')* power
     power   := primary (('^' | '**') exponent)?
     exponent:= INTEGER | '(' INTEGER ')'
-    primary := NUMBER | 'x' | 'y' | 'z' | CONSTANT | '(' expr ')'
+    primary := NUMBER | 'x' | 'y' | 'z' | CONSTANT | PARAMETER | '(' expr ')'
+
+``PARAMETER`` (any other identifier) is accepted by :func:`parse_parametric` only: coefficients are
+then polynomials in the parameters (no division by a parameter; parameter degree at most
+``settings.MAX_DEGREE``); the degree of the surface counts x, y, z only.
 
 Rules
 -----

@@ -128,6 +128,12 @@ class AlgebraicShape(mi.Mesh):
        * - ``flip_normals``
          - boolean
          - Reverse the normal (default: false).
+       * - *name*
+         - float
+         - An equation parameter: every identifier of ``equation`` other than ``x``, ``y``, ``z`` and
+           the constants (e.g. ``R`` in ``x^2 + y^2 + z^2 - R^2``) needs a float property of that name;
+           presets give defaults for theirs (``presets.PARAMETERS``: sphere ``radius``, torus ``R``,
+           ``r``, kummer_quartic ``mu``). ``mi.traverse`` key ``<id>.<name>``, differentiable.
        * - (nested)
          - bsdf
          - The surface's BSDF, as for any shape. A nested ``emitter`` is not supported.
@@ -138,6 +144,11 @@ class AlgebraicShape(mi.Mesh):
     singular points (``∇f = 0``) the normal faces the incoming ray. ``uv`` is the spherical
     parameterisation of the object-space point about the box centre (u: azimuth around z, v: polar
     angle from +z, both in [0, 1]); ``dp_du``/``dp_dv`` are the matching tangents on the surface.
+
+    Differentiable: ``to_world`` and the equation parameters (``mi.traverse``). The root search runs
+    detached; :meth:`compute_surface_interaction` re-attaches the hit distance by the implicit function
+    theorem (one Newton step with zero primal correction), so t, p, n, uv and the frames carry
+    interior derivatives; visibility (silhouettes) is not differentiated.
 
     Example (Python dict)::
 
@@ -330,6 +341,9 @@ class AlgebraicShape(mi.Mesh):
     # ------------------------------------------------------------------ transform
     def _update_transform(self):
         """Cache the world-to-object transform and the world box; span the placeholder triangle over it."""
+        if not dr.grad_enabled(self.to_world):
+            # As Mitsuba's native shapes: a new transform must not be baked into kernels as literals.
+            dr.make_opaque(self.to_world)
         self._to_object = self.to_world.inverse()
         matrix = np.array(self.to_world.matrix, dtype=np.float64).reshape(4, 4)
         corners = np.array(np.meshgrid(*zip(self.bbox_min, self.bbox_max), indexing="ij")).reshape(3, -1)
@@ -337,6 +351,9 @@ class AlgebraicShape(mi.Mesh):
         lo, hi = world.min(axis=1).tolist(), world.max(axis=1).tolist()
         # Cached: bbox() is called inside the integrators' symbolic loops, where reductions are not allowed.
         self._world_bbox = mi.BoundingBox3f(mi.Point3f(*lo), mi.Point3f(*hi))
+        #: The same box as opaque arrays, for the per-ray culling in tracing (literals would
+        #: recompile every kernel after each edit of to_world).
+        self.opaque_world_box = (dr.opaque(mi.Vector3f, lo), dr.opaque(mi.Vector3f, hi))
         # A zero-area triangle (v2 == v0) from the box's min to max corner: Mitsuba never reports a
         # hit on it, but the scene's bounding box (used by environment emitters) covers the shape.
         params = mi.traverse(self)

@@ -391,11 +391,12 @@ def test_parameter_edited_through_traverse_renders_like_a_fresh_load():
     assert np.abs(edited - fresh).max() < 1e-5
 
 
-def test_editing_a_parameter_compiles_no_kernel():
+def test_editing_parameters_and_to_world_compiles_no_kernel():
     scene = _torus_scene()
     params = mi.traverse(scene)
     _render(scene)
     params["alg.r"] = 0.35  # first edit: may compile the update's own small kernels
+    params["alg.to_world"] = mi.ScalarTransform4f().translate([0.1, 0, 0])
     params.update()
     _render(scene)
     dr.set_flag(dr.JitFlag.KernelHistory, True)
@@ -403,6 +404,7 @@ def test_editing_a_parameter_compiles_no_kernel():
         dr.kernel_history()  # clears the history
         params["alg.r"] = 0.3
         params["alg.R"] = 0.9
+        params["alg.to_world"] = mi.ScalarTransform4f().translate([0, 0.2, 0.1]).scale(1.1)
         params.update()
         _render(scene)
         kernels = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
