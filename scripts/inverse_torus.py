@@ -2,19 +2,20 @@
 """Inverse rendering: recover a torus' radii R, r and its translation from images, with ``prb``.
 
 The target is the ``torus`` preset with R = 1, r = 0.4, translated by ``TARGET_T``. Each of the
-``VIEWS`` cameras sits inside the tube and looks outward along it, with a point light at the camera: the
+``VIEWS`` cameras sits inside the tube (looking outward or at the axis), with a point light at it: the
 camera sees only the inside of the surface (no silhouettes) and every point it sees is lit (no
 shadow boundaries), so ``prb``'s interior derivatives are the whole derivative of the image
 (``prb`` does not differentiate visibility; see the README, "Differentiable rendering"). Starting
-from R = 0.85, r = 0.33 and no translation, Adam minimises the L2 difference to the target images
+from R = 0.85, r = 0.33 and no translation, Adam (learning rate 0.01, times 0.99 per iteration)
+minimises the L2 difference to the target images
 (rendered at higher spp) over the five parameters. Progress is printed per iteration; the loss and
 parameter curves go to ``results/inverse/inverse_torus.png`` and the numbers to
 ``results/inverse/inverse_torus.json``.
 
 Usage::
 
-    python3 scripts/inverse_torus.py                 # 60 iterations, 40x40 px, ~1-2 min on 2 cores
-    python3 scripts/inverse_torus.py --iterations 100 --res 64
+    python3 scripts/inverse_torus.py                 # 120 iterations, 4 views of 40x40 px, ~3 min on 2 cores
+    python3 scripts/inverse_torus.py --iterations 200 --res 64
 """
 import argparse
 import json
@@ -36,15 +37,19 @@ START = {"R": 0.85, "r": 0.33}
 
 def _views():
     """(camera position, look-at target) in world space: four cameras on the tube's centre circle, all
-    inside the tube of every iterate, each looking outward and along the tube, tilted up or down.
-    Looking outward, every ray meets the outer (concave from inside) wall without grazing the inner
-    one, so there are no occlusion boundaries in view either."""
+    inside the tube of every iterate, two looking outward along the tube (they see the outer wall,
+    concave from inside: no ray grazes the inner one) and two looking straight at the axis with a
+    narrow field (their rays meet the inner wall, of angular radius asin((R - r) / R) = 37 degrees,
+    face on): no occlusion boundary is in view, and both walls are seen."""
     views = []
-    for k, tilt in enumerate((0.25, -0.25, 0.25, -0.25)):
+    for k, tilt in enumerate((0.25, -0.2, -0.25, 0.2)):
         phi = math.pi / 2 * k + 0.3
         radial, tangent = (math.cos(phi), math.sin(phi)), (-math.sin(phi), math.cos(phi))
         position = [radial[0], radial[1], 0.0]
-        direction = [0.75 * radial[i] + 0.6 * tangent[i] for i in range(2)] + [tilt]
+        if k % 2 == 0:
+            direction = [0.75 * radial[i] + 0.6 * tangent[i] for i in range(2)] + [tilt]
+        else:
+            direction = [-radial[0], -radial[1], tilt]
         views.append((position, [p + d for p, d in zip(position, direction)]))
     return views
 
@@ -56,7 +61,7 @@ def view_scene(origin, target, res, spp):
     return mi.load_dict({
         "type": "scene",
         "integrator": {"type": "prb", "max_depth": 3},
-        "sensor": {"type": "perspective", "fov": 45,
+        "sensor": {"type": "perspective", "fov": 40,
                    "to_world": mi.ScalarTransform4f().look_at(origin=origin, target=target, up=[0, 0, 1]),
                    "film": {"type": "hdrfilm", "width": res, "height": res},
                    "sampler": {"type": "independent", "sample_count": spp}},
@@ -75,10 +80,11 @@ def set_torus(params, R, r, t):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--iterations", type=int, default=60)
+    ap.add_argument("--iterations", type=int, default=120)
     ap.add_argument("--res", type=int, default=40, help="image width = height per view (default 40)")
     ap.add_argument("--spp", type=int, default=4, help="samples per pixel per iteration (default 4)")
     ap.add_argument("--lr", type=float, default=0.01, help="Adam learning rate (default 0.01)")
+    ap.add_argument("--decay", type=float, default=0.99, help="learning-rate factor per iteration (default 0.99)")
     ap.add_argument("--out", default="results/inverse", help="output folder (default results/inverse)")
     args = ap.parse_args()
 
@@ -105,6 +111,7 @@ def main():
             dr.backward(loss)
             loss_total += loss.array[0]
         opt.step()
+        opt.set_learning_rate(args.lr * args.decay ** (it + 1))
         # Keep the iterate a ring torus whose tube holds the cameras.
         opt["r"] = dr.clip(opt["r"], 0.2, 0.6)
         opt["R"] = dr.clip(opt["R"], opt["r"] + 0.1, 1.5)
