@@ -54,6 +54,24 @@ def test_python_integrator_renders_algebraic_sphere_like_native(integrator):
     assert_blocks_agree(native, integrator, ours, integrator, spp=64)
 
 
+def test_prb_renders_several_algebraic_shapes_like_native_ones():
+    # Three spheres of one surface (traced as one group, tests/test_shape_groups.py) and the
+    # floor's shadows and mirror images of them; spp = 64 as above.
+    T = mi.ScalarTransform4f
+    places = {"sphere": T().translate([-1.2, -0.4, 0.3]).scale(0.6),
+              "second": T().translate([0.3, -0.5, -0.6]).scale(0.5),
+              "third": T().translate([1.4, -0.3, 0.4]).scale(0.7)}
+
+    def scene(make):
+        first, *others = places.items()
+        return sphere_scene(make(DIFFUSE, first[1]), extra={k: make(GLASS if k == "third" else DIFFUSE, v)
+                                                            for k, v in others})
+
+    ours = scene(algebraic_sphere)
+    assert [len(g.shapes) for g in tracing.algebraic_shapes(ours).groups] == [3]
+    assert_blocks_agree(scene(native_sphere), {"type": "prb"}, ours, {"type": "prb"}, spp=64)
+
+
 def test_sample_emitter_direction_with_visibility_sees_algebraic_shadows():
     # Points on the floor around the sphere, the same emitter samples in both scenes: the
     # visibility-tested weights and pdfs agree with those of the native sphere's scene.
@@ -129,12 +147,38 @@ def test_interaction_fields_match_the_shapes_own_method():
     assert np.allclose(np.array(si.p)[:, elsewhere], np.array(native.p)[:, elsewhere], atol=1e-5)
 
 
+def test_every_overload_of_the_scene_queries_sees_the_shape():
+    # The positional layouts of Mitsuba 3.9.1's overloads, and keywords.
+    scene = sphere_scene(algebraic_sphere(DIFFUSE), mirror=False)
+    shape = tracing.algebraic_shapes(scene)[0]
+    ray = mi.Ray3f(mi.Point3f(0, 0, 5), mi.Vector3f(0, 0, -1))
+    on = mi.Bool(True)
+    flags = mi.RayFlags.All
+    for si in (scene.ray_intersect(ray), scene.ray_intersect(ray, on), scene.ray_intersect(ray, active=on),
+               scene.ray_intersect(ray, flags, False), scene.ray_intersect(ray, flags, False, on),
+               scene.ray_intersect(ray, flags, False, False, 0, 0, on),
+               scene.ray_intersect(ray, ray_flags=flags, coherent=True, active=on)):
+        assert np.allclose(np.array(si.t), 4.0, atol=1e-4) and np.array(si.shape == mi.ShapePtr(shape)).all()
+    for pi in (scene.ray_intersect_preliminary(ray), scene.ray_intersect_preliminary(ray, True),
+               scene.ray_intersect_preliminary(ray, True, on),
+               scene.ray_intersect_preliminary(ray, True, False, 0, 0, on),
+               scene.ray_intersect_preliminary(ray, coherent=False, reorder=False, active=on)):
+        assert np.allclose(np.array(pi.t), 4.0, atol=1e-4) and np.array(pi.shape == mi.ShapePtr(shape)).all()
+    for hit in (scene.ray_test(ray), scene.ray_test(ray, on), scene.ray_test(ray, False, on),
+                scene.ray_test(ray, active=on)):
+        assert np.array(hit).all()
+    off = mi.Bool(False)
+    assert not np.array(scene.ray_test(ray, off)).any()
+    assert not np.array(scene.ray_intersect(ray, flags, False, off).is_valid()).any()
+    assert not np.array(scene.ray_intersect_preliminary(ray, False, off).is_valid()).any()
+
+
 # --------------------------------------------------------------------------- invisible elsewhere
 
 @pytest.mark.parametrize("integrator", ["path", "prb", "algebraic_path"])
 def test_scene_without_algebraic_shapes_renders_as_without_the_package(integrator):
     # Mitsuba's accumulation is not bitwise deterministic (identical renders differ by up to
-    # ~5e-7): 1e-5 relative is far below any change in the estimator.
+    # ~5e-7; measured here 0 to 1.2e-7): 1e-6 relative is far below any change in the estimator.
     scene = cornell_scene()
     ours = render(scene, {"type": integrator}, 16, seed=4)
     scene_api.uninstall()
@@ -142,7 +186,7 @@ def test_scene_without_algebraic_shapes_renders_as_without_the_package(integrato
         plain = render(scene, {"type": integrator}, 16, seed=4)
     finally:
         scene_api.install()
-    assert np.abs(ours - plain).max() <= 1e-5 * max(1.0, np.abs(plain).max())
+    assert np.abs(ours - plain).max() <= 1e-6 * max(1.0, np.abs(plain).max())
 
 
 def test_patched_methods_fall_through_to_mitsuba_without_algebraic_shapes(monkeypatch):
@@ -187,8 +231,15 @@ def hits_per_shape(scene):
 
 
 @pytest.mark.parametrize("bsdf", ['<bsdf type="diffuse"/>', '<ref id="shared"/>'])
-def test_two_algebraic_shapes_with_identical_bsdfs_survive_xml_loading(bsdf):
-    scene = mi.load_string(TWO_SPHERES_XML.format(shapes=xml_sphere(-1.5, bsdf) + xml_sphere(1.5, bsdf)))
+@pytest.mark.parametrize("loader", ["load_string", "load_file"])
+def test_two_algebraic_shapes_with_identical_bsdfs_survive_xml_loading(bsdf, loader, tmp_path):
+    # load_file is the CLI's loader (mitsuba-algebraic render).
+    xml = TWO_SPHERES_XML.format(shapes=xml_sphere(-1.5, bsdf) + xml_sphere(1.5, bsdf))
+    if loader == "load_file":
+        (tmp_path / "two.xml").write_text(xml)
+        scene = mi.load_file(str(tmp_path / "two.xml"))
+    else:
+        scene = mi.load_string(xml)
     hits = hits_per_shape(scene)
     # Each unit sphere covers π / 7² of the 7×7 window: ~262 of 4096 rays.
     assert len(hits) == 2 and all(240 < h < 290 for h in hits)
