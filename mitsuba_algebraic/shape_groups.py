@@ -220,8 +220,13 @@ class Group:
         pi.shape = dr.select(found, dr.gather(mi.ShapePtr, self._pointers, best, found), dr.zeros(mi.ShapePtr))
         return pi
 
+    def _single_box(self):
+        """The one shape's world box, as opaque arrays where it has them: literal corners would
+        recompile every kernel after an edit of its to_world."""
+        return getattr(self.shapes[0], "opaque_world_box", None) or self.boxes[0]
+
     def _single_preliminary(self, ray, t_best, active):
-        shape, box = self.shapes[0], self.boxes[0]
+        shape, box = self.shapes[0], self._single_box()
         tmax = dr.minimum(ray.maxt, t_best)
         lanes = slab_lanes(mi.Vector3f(*box[0]), mi.Vector3f(*box[1]), ray, tmax, active)
         ray_shape = mi.Ray3f(ray)
@@ -233,7 +238,7 @@ class Group:
     def ray_test(self, ray, active):
         """Whether a shape of the group blocks the ray within ``ray.maxt``."""
         if len(self.shapes) == 1:
-            box = self.boxes[0]
+            box = self._single_box()
             lanes = slab_lanes(mi.Vector3f(*box[0]), mi.Vector3f(*box[1]), ray, ray.maxt, active)
             return lanes & self.shapes[0].ray_test(ray, lanes)
         return self._loop(ray, dr.full(mi.Float, dr.inf, dr.width(ray)), active, any_hit=True)[2]

@@ -108,9 +108,7 @@ def algebraic_shapes(scene):
 def _world_boxes(shapes):
     """World boxes of ``shapes``: cached on a ShapeList, else read now (outside loops only)."""
     cached = getattr(shapes, "boxes", {})
-    # Opaque boxes first: a literal box would recompile the kernels after every to_world edit.
-    return [getattr(shape, "opaque_world_box", None) or cached.get(id(shape)) or _scalar_box(shape.bbox())
-            for shape in shapes]
+    return [cached.get(id(shape)) or _scalar_box(shape.bbox()) for shape in shapes]
 
 
 def _not_algebraic(pi, shapes):
