@@ -412,3 +412,25 @@ def test_editing_parameters_and_to_world_compiles_no_kernel():
         dr.set_flag(dr.JitFlag.KernelHistory, False)
     assert kernels
     assert all(k["cache_hit"] for k in kernels)
+
+
+@pytest.mark.parametrize("method", [dict(), dict(basis="bernstein", root_finder="isolate", segments="adaptive")],
+                         ids=["march", "isolate"])
+def test_parametric_preset_hits_like_its_literal_equation(method):
+    # The torus preset (parameters R, r as opaque coefficients) against the same torus written with
+    # literal coefficients: the same hits; |dt| from r = 0.4 being float32 in one, float64 in the other.
+    from mitsuba_algebraic import presets
+    parametric = load_shape(surface="torus", **method)
+    literal = load_shape(equation=presets.equation("torus"), bbox_min=[-1.5, -1.5, -0.5], bbox_max=[1.5, 1.5, 0.5],
+                         **method)
+    rng = np.random.default_rng(4)
+    o = rng.uniform(-3, 3, (3, 4000))
+    d = rng.uniform(-1, 1, (3, 4000)) - o
+    d /= np.linalg.norm(d, axis=0)
+    ray = mi.Ray3f(mi.Point3f(*o), mi.Vector3f(*d))
+    ta = np.array(parametric.ray_intersect_preliminary(ray).t)
+    tb = np.array(literal.ray_intersect_preliminary(ray).t)
+    assert np.array_equal(np.isfinite(ta), np.isfinite(tb))
+    assert np.isfinite(ta).sum() > 1000
+    hit = np.isfinite(ta)
+    assert np.abs(ta[hit] - tb[hit]).max() < T_TOL
