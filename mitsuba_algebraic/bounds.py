@@ -83,7 +83,7 @@ def tight_box(surface, bbox_min, bbox_max):
     key = (tuple(float(v) for v in bbox_min), tuple(float(v) for v in bbox_max))
     per_surface = _CACHE.setdefault(surface, {})
     if key not in per_surface:
-        per_surface[key] = _compute(surface.terms, *key)
+        per_surface[key] = _compute(surface.float_terms(), *key)
     return per_surface[key]
 
 

@@ -54,18 +54,21 @@ def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True, sphe
         raise TypeError(f"intersect(): method must be a methods.Method option type, got {type(method).__name__}")
     # Clip to where the surface can be (cached per surface and box): accuracy and cost then do not
     # depend on how generous the user's region is.
-    if sphere is None:
-        tight_min, tight_max = bounds.tight_box(surface, bbox_min, bbox_max)
-        t_near, t_far, valid = segments.clip_ray(o, d, tmax, tight_min, tight_max, active)
-    else:
+    if sphere is not None:
         c, r = sphere.center, sphere.radius
-        tight_min, tight_max = bounds.tight_box(surface, [x - r for x in c], [x + r for x in c])
-        t_near, t_far, valid = segments.clip_ray(o, d, tmax, None, None, active, sphere=sphere)
-        box_near, box_far, box_valid = segments.clip_ray(o, d, tmax, tight_min, tight_max, active)
-        t_near, t_far = dr.maximum(t_near, box_near), dr.minimum(t_far, box_far)
-        valid &= box_valid & (t_near <= t_far)
+        bbox_min, bbox_max = [x - r for x in c], [x + r for x in c]
+    tight_min, tight_max = bounds.tight_box(surface, bbox_min, bbox_max)
     if hasattr(method, "step"):
         march.check_step(method.step, tight_min, tight_max)
+    if surface.variable_coefficients:
+        # The tight box follows parameter values: keep it out of the traced code as literals.
+        Float = dr.value_t(type(o))
+        tight_min, tight_max = ([dr.opaque(Float, v) for v in corner] for corner in (tight_min, tight_max))
+    t_near, t_far, valid = segments.clip_ray(o, d, tmax, tight_min, tight_max, active)
+    if sphere is not None:
+        ball_near, ball_far, ball_valid = segments.clip_ray(o, d, tmax, None, None, active, sphere=sphere)
+        t_near, t_far = dr.maximum(t_near, ball_near), dr.minimum(t_far, ball_far)
+        valid &= ball_valid & (t_near <= t_far)
     if method.segment_root is None:
         return method.ray_root(surface, o, d, t_near, t_far, valid)
     Float = type(t_near)

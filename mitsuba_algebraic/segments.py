@@ -135,7 +135,8 @@ def _clip_box(o, d, tmax, bbox_min, bbox_max, Float):
     inf = float("inf")
     t_lo, t_hi = Float(0.0), Float(tmax)
     for k in range(3):
-        lo, hi = float(bbox_min[k]), float(bbox_max[k])
+        # Python floats, or width-1 Dr.Jit values (a box that changes without recompiling).
+        lo, hi = (v if dr.is_array_v(v) else float(v) for v in (bbox_min[k], bbox_max[k]))
         parallel = d[k] == 0.0
         inv = dr.rcp(dr.select(parallel, 1.0, d[k]))
         ta, tb = (lo - o[k]) * inv, (hi - o[k]) * inv

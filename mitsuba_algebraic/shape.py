@@ -17,6 +17,7 @@ from . import bounds
 from . import intersect
 from . import march
 from . import methods
+from . import parametric
 from . import parser
 from . import presets
 from . import segments
@@ -40,6 +41,11 @@ LIVE = weakref.WeakSet()
 #: Name of the one-value face attribute every shape carries: Mitsuba's loader merges meshes
 #: sharing a BSDF (``merge`` shape, ``optimize=True``) but leaves meshes with attributes alone.
 KEEP_ATTRIBUTE = "face_algebraic"
+
+#: Names an equation parameter may not take: the plugin's own parameters and the keys the shape
+#: (a Mesh) puts in ``mi.traverse``.
+RESERVED_NAMES = PARAMETERS + ("bsdf", "interior", "exterior", "vertex_positions", "vertex_normals",
+                               "vertex_texcoords", "faces", KEEP_ATTRIBUTE)
 
 
 def _typed(props, name, types, default, what):
@@ -185,6 +191,12 @@ class AlgebraicShape(mi.Mesh):
        * - ``flip_normals``
          - boolean
          - Reverse the normal (default: false).
+       * - *name*
+         - float
+         - An equation parameter: every identifier of ``equation`` other than ``x``, ``y``, ``z`` and
+           the constants (e.g. ``R`` in ``x^2 + y^2 + z^2 - R^2``) needs a float property of that name;
+           presets give defaults for theirs (``presets.PARAMETERS``: sphere ``radius``, torus ``R``,
+           ``r``, kummer_quartic ``mu``). ``mi.traverse`` key ``<id>.<name>``, differentiable.
        * - (nested)
          - bsdf
          - The surface's BSDF, as for any shape. A nested ``emitter`` is not supported.
@@ -195,6 +207,11 @@ class AlgebraicShape(mi.Mesh):
     singular points (``∇f = 0``) the normal faces the incoming ray. ``uv`` is the spherical
     parameterisation of the object-space point about the region's centre (u: azimuth around z, v: polar
     angle from +z, both in [0, 1]); ``dp_du``/``dp_dv`` are the matching tangents on the surface.
+
+    Differentiable: ``to_world`` and the equation parameters (``mi.traverse``). The root search runs
+    detached; :meth:`compute_surface_interaction` re-attaches the hit distance by the implicit function
+    theorem (one Newton step with zero primal correction), so t, p, n, uv and the frames carry
+    interior derivatives; visibility (silhouettes) is not differentiated.
 
     Example (Python dict)::
 
@@ -225,11 +242,17 @@ class AlgebraicShape(mi.Mesh):
             jit = [v for v in mi.variants() if v.startswith(settings.JIT_VARIANT_PREFIXES)]
             raise ValueError(f"algebraic shape: the active variant {mi.variant()!r} is not supported; use a JIT "
                              f"variant: {', '.join(jit)}")
-        self._check_properties(props)
+        self._parametric, defaults = self._read_parametric(props)
+        self._check_properties(props, self._parametric)
         mi.Mesh.__init__(self, name, 3, 1, props)
         self.add_attribute(KEEP_ATTRIBUTE, 1, [1.0])
         LIVE.add(self)
-        self.surface = self._read_surface(props)
+        if self._parametric is None:
+            self.surface = self._read_surface(props)
+            self._values = {}
+        else:
+            self._values = self._read_values(props, self._parametric, defaults)
+            self.surface = self._instantiate()
         self.preset = props.get("surface") if "surface" in props else None
         self.bbox_min, self.bbox_max, self.clip_sphere = self._read_region(props, self.surface)
         self.method = self._read_method(props)
@@ -247,8 +270,9 @@ class AlgebraicShape(mi.Mesh):
 
     # ------------------------------------------------------------------ parameters
     @staticmethod
-    def _check_properties(props):
+    def _check_properties(props, parametric_surface):
         """Reject unknown parameters and unsupported nested objects before Mitsuba attaches them."""
+        names = parametric_surface.names if parametric_surface is not None else ()
         unknown = []
         for key in props.keys():
             if props.type(key) == mi.Properties.Type.Object:
@@ -261,8 +285,14 @@ class AlgebraicShape(mi.Mesh):
                 if not isinstance(obj, (mi.BSDF, mi.Medium)):
                     raise ValueError(f"algebraic shape: unsupported nested object '{key}' ({type(obj).__name__}); "
                                      "accepted: a bsdf (and interior/exterior media)")
-            elif key not in PARAMETERS:
+            elif key not in PARAMETERS and key not in names:
                 unknown.append(key)
+        floats = [k for k in unknown if props.type(k) in _FLOAT_TYPES]
+        if floats:
+            uses = (f"the equation's parameters are {', '.join(names)}" if names
+                    else "the equation has no parameters")
+            raise ValueError(f"algebraic shape: float parameter(s) {', '.join(repr(k) for k in floats)} not used by "
+                             f"the equation ({uses}; accepted parameters: {', '.join(PARAMETERS)})")
         if unknown:
             raise ValueError(f"algebraic shape: unknown parameter(s) {', '.join(repr(k) for k in unknown)}; "
                              f"accepted parameters: {', '.join(PARAMETERS)} and a nested bsdf")
@@ -292,6 +322,59 @@ class AlgebraicShape(mi.Mesh):
             return methods.method_from(**args)
         except (TypeError, ValueError) as error:
             raise type(error)(f"algebraic shape: {str(error).removeprefix('Method: ')}") from error
+
+    @staticmethod
+    def _read_parametric(props):
+        """``(ParametricSurface, defaults)`` for an equation or preset with named parameters, else ``(None, {})``."""
+        string = (mi.Properties.Type.String,)
+        equation = _typed(props, "equation", string, None, "a string")
+        preset = _typed(props, "surface", string, None, "a string")
+        degree = _typed(props, "surface_degree", (mi.Properties.Type.Integer,), None, "an integer")
+        try:
+            if (equation is None) == (preset is None) or (equation is not None and degree is not None):
+                raise ValueError("invalid combination")
+            if preset is not None:
+                return presets.parametric(preset, degree=degree)
+            surface = parametric.ParametricSurface.from_equation(equation, name=props.id())
+        except ValueError:
+            AlgebraicShape._read_surface(props)  # raises the error message naming the parameter
+            raise
+        if not surface.names:
+            return None, {}
+        clash = [n for n in surface.names if n in RESERVED_NAMES]
+        if clash:
+            raise ValueError(f"algebraic shape: equation parameter name(s) {', '.join(map(repr, clash))} collide with "
+                             f"the shape's own parameters ({', '.join(RESERVED_NAMES)}); rename them in 'equation'")
+        return surface, {}
+
+    @staticmethod
+    def _read_values(props, surface, defaults):
+        """One opaque width-1 ``mi.Float`` per equation parameter (a float property, else the preset default)."""
+        values, missing = {}, []
+        for n in surface.names:
+            if n in props:
+                value = _typed(props, n, _FLOAT_TYPES, None, "a float (an equation parameter)")
+            elif n in defaults:
+                value = defaults[n]
+            else:
+                missing.append(n)
+                continue
+            if not math.isfinite(float(value)):
+                raise ValueError(f"algebraic shape: equation parameter '{n}' must be finite, got {value!r}")
+            values[n] = dr.opaque(mi.Float, float(value))
+        if missing:
+            raise ValueError(f"algebraic shape: equation parameter(s) {', '.join(map(repr, missing))} have no value; "
+                             "give each as a float property of the same name, e.g. "
+                             f"<float name=\"{missing[0]}\" value=\"1\"/> or \"{missing[0]}\": 1.0")
+        return values
+
+    def _instantiate(self):
+        """The detached search surface at the current parameter values (opaque Float64 coefficients)."""
+        try:
+            surface = self._parametric.surface(self._values, dr.float64_array_t(mi.Float))
+        except ValueError as error:
+            raise ValueError(f"algebraic shape '{self.id()}': {error}") from error
+        return surface
 
     @staticmethod
     def _read_surface(props):
@@ -358,6 +441,9 @@ class AlgebraicShape(mi.Mesh):
         """Check ``to_world`` (see :func:`_check_to_world`), cache the world-to-object transform and the
         world box; span the placeholder triangle over it."""
         _check_to_world(self.to_world.matrix)
+        if not dr.grad_enabled(self.to_world):
+            # As Mitsuba's native shapes: a new transform must not be baked into kernels as literals.
+            dr.make_opaque(self.to_world)
         self._to_object = self.to_world.inverse()
         matrix = np.array(self.to_world.matrix, dtype=np.float64).reshape(4, 4)
         lo, hi = self.region_box()
@@ -366,6 +452,9 @@ class AlgebraicShape(mi.Mesh):
         lo, hi = world.min(axis=1).tolist(), world.max(axis=1).tolist()
         # Cached: bbox() is called inside the integrators' symbolic loops, where reductions are not allowed.
         self._world_bbox = mi.BoundingBox3f(mi.Point3f(*lo), mi.Point3f(*hi))
+        #: The same box as opaque arrays, for the per-ray culling in tracing (literals would
+        #: recompile every kernel after each edit of to_world).
+        self.opaque_world_box = (dr.opaque(mi.Vector3f, lo), dr.opaque(mi.Vector3f, hi))
         # A zero-area triangle (v2 == v0) from the box's min to max corner: Mitsuba never reports a
         # hit on it, but the scene's bounding box (used by environment emitters) covers the shape.
         params = mi.traverse(self)
@@ -374,7 +463,12 @@ class AlgebraicShape(mi.Mesh):
         params.update()
 
     def traverse(self, callback):
-        callback.put("to_world", self.to_world, mi.ParamFlags.NonDifferentiable)
+        # Moving the surface or changing its parameters moves silhouettes: differentiable and
+        # discontinuous, as the to_world of Mitsuba's native shapes.
+        flags = mi.ParamFlags.Differentiable | mi.ParamFlags.Discontinuous
+        callback.put("to_world", self.to_world, flags)
+        for name, value in self._values.items():
+            callback.put(name, value, flags)
         super().traverse(callback)
 
     def parameters_changed(self, keys=()):
@@ -388,7 +482,20 @@ class AlgebraicShape(mi.Mesh):
                 self._update_transform()
                 raise
             self._valid_to_world = mi.Transform4f(self.to_world)
-        super().parameters_changed(list(keys))
+        changed = [k for k in keys if k in self._values]
+        for name in changed:
+            value = self._values[name]
+            if dr.width(value) != 1:
+                raise ValueError(f"algebraic shape '{self.id()}': equation parameter '{name}' must be a single "
+                                 f"value (width 1), got width {dr.width(value)}")
+            # A literal would be baked into the traced code: every new value would recompile. (Only
+            # the AD step reads the values, the search reads opaque coefficients; an AD-attached value
+            # is left alone: making it opaque would add an AD edge outside prb's isolate_grad scope.)
+            if not dr.grad_enabled(value):
+                dr.make_opaque(value)
+        if changed:
+            self.surface = self._instantiate()
+        super().parameters_changed([k for k in keys if k not in self._values])
 
     def bbox(self):
         """World-space bounding box of the shape's region under ``to_world`` (an ``mi.BoundingBox3f``)."""
@@ -411,12 +518,54 @@ class AlgebraicShape(mi.Mesh):
     def _intersect(self, ray, active):
         """First hit ``(t, hit)`` of world rays, found in object space; ``d`` is not renormalised
         there, so the object-space t is the world-space t."""
-        o = self._to_object @ ray.o
-        d = self._to_object @ ray.d
-        t, hit = intersect.intersect(self.surface, self.method, o, d, ray.maxt, self.bbox_min, self.bbox_max,
-                                     active, sphere=self.clip_sphere)
-        hit = hit & active & (t <= ray.maxt)
-        return dr.select(hit, t, dr.inf), hit
+        # The root search is never differentiated (nor recorded on the AD tape): its t is piecewise
+        # constant in the parameters; compute_surface_interaction attaches the derivative (IFT).
+        with dr.suspend_grad():
+            o = self._to_object @ ray.o
+            d = self._to_object @ ray.d
+            t, hit = intersect.intersect(self.surface, self.method, o, d, ray.maxt, self.bbox_min, self.bbox_max,
+                                         active, sphere=self.clip_sphere)
+            hit = hit & active & (t <= ray.maxt)
+            return dr.select(hit, t, dr.inf), hit
+
+    def differentiable_state(self):
+        """The variables the interaction is differentiated by: ``(to_world matrix, its inverse transpose,
+        equation parameter values)``. Callers that dispatch ``compute_surface_interaction`` through a
+        symbolic call (``dr.switch``) pass it as an argument (``state=``): forward-mode AD cannot follow
+        variables a symbolic call captures implicitly."""
+        return self.to_world.matrix, self.to_world.inverse_transpose, tuple(self._values.values())
+
+    def _unpack(self, state):
+        """``(to_world, to_object, values)`` from :meth:`differentiable_state`'s tuple (None: the attributes)."""
+        if state is None:
+            return self.to_world, self._to_object, self._values
+        to_world = mi.Transform4f(state[0], state[1])
+        return to_world, to_world.inverse(), dict(zip(self._values, state[2]))
+
+    def _attached_surface(self, values):
+        """The surface whose coefficients carry the gradients of the equation parameters (if any has them)."""
+        if self._parametric is not None and dr.grad_enabled(list(values.values())):
+            return self._parametric.attached(self.surface, values)
+        return self.surface
+
+    def _attach_distance(self, ray, t, surface, valid, to_world, to_object):
+        """``t`` with the derivative of the root by the implicit function theorem; primal value unchanged.
+
+        For ``g(t; theta) = f(o + t d; theta)``, ``o`` and ``d`` the object-space ray (through the
+        attached world-to-object transform), one Newton step ``t - (g - detach(g)) / detach(g')``
+        at the detached root has the value ``t`` and the derivative ``dt = -dg / g'`` with
+        ``g' = grad f . d``. Where ``g'`` is 0 (a tangent ray, a singular point) the derivative is
+        unbounded and left at 0.
+        """
+        if not dr.grad_enabled(ray, to_world) and surface is self.surface:
+            return t
+        o = to_object @ ray.o
+        d = to_object @ ray.d
+        po = o + dr.detach(t) * d
+        g = surface.evaluate(po.x, po.y, po.z)
+        slope = dr.detach(dr.dot(mi.Vector3f(*self.surface.gradient(*dr.detach(po))), dr.detach(d)))
+        ok = valid & (slope != 0)
+        return dr.select(ok, t - (g - dr.detach(g)) / dr.select(ok, slope, 1.0), t)
 
     def ray_intersect_preliminary(self, ray, prim_index=0, active=True):
         """First intersection of world-space rays with the surface.
@@ -450,7 +599,7 @@ class AlgebraicShape(mi.Mesh):
         """Whether world-space rays hit the surface within ``ray.maxt`` (an ``mi.Bool``)."""
         return self._intersect(ray, mi.Bool(active))[1]
 
-    def compute_surface_interaction(self, ray, pi, ray_flags=mi.RayFlags.All, active=True):
+    def compute_surface_interaction(self, ray, pi, ray_flags=mi.RayFlags.All, active=True, state=None):
         """Full surface interaction at the preliminary hit ``pi`` of ``ray``.
 
         Every field is computed regardless of ``ray_flags`` (all of them are cheap next to the
@@ -464,12 +613,14 @@ class AlgebraicShape(mi.Mesh):
             ``dp_dv``; ``wi`` in the local frame; ``time``, ``wavelengths``, ``shape``, ``prim_index``.
         """
         valid = mi.Bool(active) & dr.isfinite(pi.t)
-        t = dr.select(valid, pi.t, 0.0)
+        to_world, to_object, values = self._unpack(state)
+        surface = self._attached_surface(values)
+        t = self._attach_distance(ray, dr.detach(dr.select(valid, pi.t, 0.0)), surface, valid, to_world, to_object)
         p = ray(t)
-        po = self._to_object @ p
-        grad = mi.Vector3f(*self.surface.gradient(po.x, po.y, po.z))
+        po = to_object @ p
+        grad = mi.Vector3f(*surface.gradient(po.x, po.y, po.z))
 
-        n = dr.normalize(mi.Vector3f(self.to_world @ mi.Normal3f(grad)))
+        n = dr.normalize(mi.Vector3f(to_world @ mi.Normal3f(grad)))
         degenerate = ~dr.all(dr.isfinite(n)) | (dr.squared_norm(grad) == 0)
         n = dr.select(degenerate, -ray.d, n)
         if self.flip_normals:
@@ -506,8 +657,8 @@ class AlgebraicShape(mi.Mesh):
         si.p = p
         si.n = mi.Normal3f(n)
         si.uv = uv
-        si.dp_du = self.to_world @ du
-        si.dp_dv = self.to_world @ dv
+        si.dp_du = to_world @ du
+        si.dp_dv = to_world @ dv
         # Shading frame aligned with dp_du (as Mitsuba's initialize_sh_frame), so anisotropic
         # BSDFs follow the parameterisation; any frame about n where dp_du vanishes (poles).
         s_axis = si.dp_du - n * dr.dot(n, si.dp_du)
@@ -538,6 +689,7 @@ class AlgebraicShape(mi.Mesh):
             f"  {region},",
             f"  {method},",
             f"  flip_normals = {self.flip_normals},",
+            *([f"  parameters = {dict((n, float(v[0])) for n, v in self._values.items())},"] if self._values else []),
             "  to_world = " + str(self.to_world).replace("\n", "\n  ") + ",",
             "  bsdf = " + str(self.bsdf()).replace("\n", "\n  "),
             "]",

@@ -127,8 +127,14 @@ def _validate_terms(terms):
             raise TypeError(f"Surface: term key {m!r} must be a tuple of three ints (i, j, k)")
         if min(m) < 0:
             raise ValueError(f"Surface: term key {m!r} has a negative exponent")
+        if _is_parameter_value(c):
+            # A coefficient that depends on equation parameters: kept (its value may be 0 now but not
+            # after the next edit), never read back here (it may be AD-attached).
+            clean[tuple(int(e) for e in m)] = c
+            continue
         if isinstance(c, bool) or not isinstance(c, Real):
-            raise TypeError(f"Surface: coefficient of {m!r} must be a real number, got {type(c).__name__}")
+            raise TypeError(f"Surface: coefficient of {m!r} must be a real number or a width-1 Dr.Jit Float, "
+                            f"got {type(c).__name__}")
         c = float(c)
         if not math.isfinite(c) or abs(c) > parser.FLOAT32_MAX:
             raise ValueError(f"Surface: coefficient {c!r} of {m!r} is not finite in float32")
@@ -151,9 +157,34 @@ def _normalise(terms):
     whose squared norm overflows float32 (zero normals), ``1e-19 (...)`` one that underflows, and
     ``1e37 (x^4 + y^4 + z^4 - 1)`` overflows f itself inside its box.
     """
+    if any(dr.is_array_v(c) for c in terms.values()):
+        # Parameter-valued coefficients come normalised (ParametricSurface.surface scales the
+        # values before they become Dr.Jit variables): a Python factor here would enter traced
+        # code as a literal.
+        return terms, 1.0
     exponent = math.frexp(max(abs(c) for c in terms.values()))[1] - 1
     scale = math.ldexp(1.0, -exponent)
     return {m: math.ldexp(c, -exponent) for m, c in terms.items()}, scale
+
+
+def _is_parameter_value(c):
+    """Whether ``c`` is a Dr.Jit floating-point scalar array of width 1 (a parameter-valued coefficient)."""
+    return dr.is_array_v(c) and dr.is_float_v(c) and dr.depth_v(c) == 1 and dr.width(c) == 1
+
+
+def _as_float(c):
+    """A coefficient as a Python float (reads a Dr.Jit coefficient back; outside kernels only)."""
+    return float(dr.detach(c)[0]) if dr.is_array_v(c) else c
+
+
+def _cast_plan(plan, array_type, convert):
+    """``plan`` with every Dr.Jit coefficient converted by ``convert(c)`` (others unchanged)."""
+    gx, gy, gz, outer = plan
+
+    def leaf(c):
+        return convert(c) if dr.is_array_v(c) and type(c) is not array_type else c
+
+    return gx, gy, gz, [(k, [(j, [(i, leaf(c)) for i, c in xs]) for j, xs in ys]) for k, ys in outer]
 
 
 def _validate_bbox(bbox):
@@ -187,11 +218,15 @@ class Surface:
 
     Parameters
     ----------
-    terms : dict[tuple[int, int, int], float]
-        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped). They are
-        stored and evaluated multiplied by ``scale``, a power of two that puts the largest |c| in
-        [1, 2): the same surface, with f, its gradient and its error bounds in float32 range
-        whatever constant multiplies the polynomial.
+    terms : dict[tuple[int, int, int], float or Dr.Jit Float]
+        Sparse monomials {(i, j, k): c} for c * x^i y^j z^k (zeros are dropped). Python-float
+        coefficients are stored and evaluated multiplied by ``scale``, a power of two that puts the
+        largest |c| in [1, 2): the same surface, with f, its gradient and its error bounds in
+        float32 range whatever constant multiplies the polynomial. A coefficient may be a width-1
+        Dr.Jit Float (an opaque value computed from equation parameters, see
+        :mod:`mitsuba_algebraic.parametric`, which normalises the values itself): it enters traced
+        code as a variable, not a literal, so changing it does not recompile kernels, and it
+        carries AD gradients.
     name : str
         Display name.
     bbox : None or ((xmin, ymin, zmin), (xmax, ymax, zmax))
@@ -258,9 +293,11 @@ class Surface:
         if plan is None:
             result = 0.0
         elif is_dr:
-            result = _run(plan, x, y, z, lambda a, b: a * b, dr.fma)
+            # Parameter-valued coefficients follow the precision of the coordinates.
+            ref = type(max((v for v in (x, y, z) if dr.is_array_v(v)), key=dr.width))
+            result = _run(_cast_plan(plan, ref, ref), x, y, z, lambda a, b: a * b, dr.fma)
         else:
-            result = _run(plan, x, y, z, lambda a, b: a * b, lambda a, b, c: a * b + c)
+            result = _run(_cast_plan(plan, None, _as_float), x, y, z, lambda a, b: a * b, lambda a, b, c: a * b + c)
         # A constant (e.g. a linear term's derivative) is broadcast to the input's kind;
         # `type(...) is float` because np.float64 is a float subclass.
         if type(result) is float:
@@ -271,6 +308,15 @@ class Surface:
             return np.full(np.broadcast(x, y, z).shape, result)
         # numpy: scalar inputs give a float64 scalar rather than a 0-d array
         return result if is_dr or np.ndim(result) else np.float64(result)
+
+    @property
+    def variable_coefficients(self):
+        """Whether some coefficient is a Dr.Jit variable (parameter-valued, see :mod:`.parametric`)."""
+        return any(dr.is_array_v(c) for c in self.terms.values())
+
+    def float_terms(self):
+        """The (normalised) coefficients as Python floats (reads Dr.Jit ones back: outside kernels)."""
+        return {m: float(_as_float(c)) for m, c in self.terms.items()}
 
     def evaluate(self, x, y, z):
         """f(x, y, z) (normalised: ``scale`` times the given polynomial) on Dr.Jit arrays (returns the same type) or numpy float64.
@@ -328,7 +374,7 @@ class Surface:
     def to_string(self):
         """The expanded (normalised) polynomial as an equation string that :func:`parser.parse` reads
         back to exactly the same terms (coefficients printed with ``repr``)."""
-        return "".join(_term_string(m, c, n == 0) for n, (m, c) in enumerate(self.terms.items()))
+        return "".join(_term_string(m, _as_float(c), n == 0) for n, (m, c) in enumerate(self.terms.items()))
 
     def __repr__(self):
         text = self.to_string()

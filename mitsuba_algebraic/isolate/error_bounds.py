@@ -47,10 +47,19 @@ def max_abs(coeffs):
 _ABS_SURFACES = weakref.WeakKeyDictionary()
 
 
+def _absolute(c):
+    # A Dr.Jit (parameter-valued) coefficient: an evaluated variable, not a lazy |c| that would be
+    # recorded inside whichever symbolic loop first asks for it and then reused outside it.
+    return dr.opaque(type(c), abs(float(dr.detach(c)[0]))) if dr.is_array_v(c) else abs(c)
+
+
 def abs_surface(surface):
-    """The surface with absolute coefficients (``f_abs``), cached per surface."""
+    """The surface with absolute coefficients (``f_abs``), cached per surface.
+
+    For parameter-valued coefficients call it once outside symbolic loops
+    (:meth:`mitsuba_algebraic.parametric.ParametricSurface.surface` does)."""
     if surface not in _ABS_SURFACES:
-        _ABS_SURFACES[surface] = Surface({m: abs(c) for m, c in surface.terms.items()})
+        _ABS_SURFACES[surface] = Surface({m: _absolute(c) for m, c in surface.terms.items()})
     return _ABS_SURFACES[surface]
 
 
