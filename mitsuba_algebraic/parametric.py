@@ -14,7 +14,6 @@ from numbers import Real
 import drjit as dr
 
 from . import parser
-from .isolate import error_bounds
 from .surface import Surface
 
 
@@ -132,8 +131,8 @@ class ParametricSurface:
                           bbox=self.bbox)
         surface.equation = self.equation
         surface.scale = scale
-        # The isolator's f_abs, built here, outside any symbolic loop (see error_bounds.abs_surface).
-        error_bounds.abs_surface(surface)
+        # The isolator's f_abs, built here, outside any symbolic loop (see Surface.absolute).
+        surface.absolute()
         return surface
 
     def attached(self, detached, values):

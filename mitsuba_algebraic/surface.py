@@ -260,6 +260,7 @@ class Surface:
         self.equation = None
         self.bbox = _validate_bbox(bbox)
         self._plan = _plan(self.terms)
+        self._absolute = None
         self._grad_plans = tuple(_plan(d) if d else None for d in (_derivative(self.terms, a) for a in range(3)))
         self.multiplications, roundings = _trace(self._plan)
         self.roundings = max([roundings] + [_trace(p)[1] for p in self._grad_plans if p is not None])
@@ -308,6 +309,19 @@ class Surface:
             return np.full(np.broadcast(x, y, z).shape, result)
         # numpy: scalar inputs give a float64 scalar rather than a 0-d array
         return result if is_dr or np.ndim(result) else np.float64(result)
+
+    def absolute(self):
+        """The surface with the absolute values of these coefficients (``f_abs`` of the isolator's error
+        bounds), built once and cached.
+
+        A Dr.Jit (parameter-valued) coefficient gives an evaluated variable, not a lazy ``|c|`` that
+        would be recorded inside whichever symbolic loop first asks for it and then reused outside
+        it (LLVM rejects such code): :class:`~.parametric.ParametricSurface` calls this at once.
+        """
+        if self._absolute is None:
+            self._absolute = Surface({m: dr.opaque(type(c), abs(_as_float(c))) if dr.is_array_v(c) else abs(c)
+                                      for m, c in self.terms.items()})
+        return self._absolute
 
     @property
     def variable_coefficients(self):

@@ -7,11 +7,8 @@ Item 1 of the error model in :mod:`mitsuba_algebraic.isolate`.
 the rounding helpers (``U``, :func:`unit_roundoff`, :func:`gamma`, ``MARGIN``) are shared by
 the fit and the search.
 """
-import weakref
 
 import drjit as dr
-
-from ..surface import Surface
 
 __all__ = ["ERROR_BOUNDS", "MARGIN", "U", "abs_surface", "gamma", "max_abs", "sample", "sample_relative",
            "sample_relative_segment", "segment_error", "unit_roundoff"]
@@ -44,23 +41,9 @@ def max_abs(coeffs):
     return out
 
 
-_ABS_SURFACES = weakref.WeakKeyDictionary()
-
-
-def _absolute(c):
-    # A Dr.Jit (parameter-valued) coefficient: an evaluated variable, not a lazy |c| that would be
-    # recorded inside whichever symbolic loop first asks for it and then reused outside it.
-    return dr.opaque(type(c), abs(float(dr.detach(c)[0]))) if dr.is_array_v(c) else abs(c)
-
-
 def abs_surface(surface):
-    """The surface with absolute coefficients (``f_abs``), cached per surface.
-
-    For parameter-valued coefficients call it once outside symbolic loops
-    (:meth:`mitsuba_algebraic.parametric.ParametricSurface.surface` does)."""
-    if surface not in _ABS_SURFACES:
-        _ABS_SURFACES[surface] = Surface({m: _absolute(c) for m, c in surface.terms.items()})
-    return _ABS_SURFACES[surface]
+    """The surface with absolute coefficients (``f_abs``): :meth:`Surface.absolute`."""
+    return surface.absolute()
 
 
 def _coordinate_bounds(o, d, t0, t1, u=U):
