@@ -1,9 +1,11 @@
 """The alternative a Mitsuba user has today: a marching-cubes mesh of the surface, traced by Mitsuba.
 
-:func:`build_mesh` samples f on a regular grid over the surface's box (float64 numpy, in z-slabs
+:func:`build_mesh` samples f on a regular grid over the surface's box (float64 numpy, in x-slabs
 so a 512³ grid needs only the float32 grid itself, 512 MiB), extracts the zero level set with
 scikit-image's :func:`skimage.measure.marching_cubes` and reports the build time and memory.
-:func:`to_mitsuba` turns the triangles into an ``mi.Mesh`` (with the marching-cubes vertex
+:func:`orient` gives the vertices the analytic normal of the surface
+(scikit-image's normals point toward decreasing f and ignore anisotropic spacing) and winds the
+faces to match; :func:`to_mitsuba` turns the triangles into an ``mi.Mesh`` (with those vertex
 normals, for smooth shading) and :func:`first_hit` traces rays against it with
 ``scene.ray_intersect`` (Embree on the LLVM variants, OptiX on CUDA).
 
@@ -32,7 +34,8 @@ class MeshPeer:
     faces : numpy.ndarray
         uint32, shape ``(F, 3)``.
     normals : numpy.ndarray
-        float32, shape ``(V, 3)``, unit vertex normals from the grid gradient.
+        float32, shape ``(V, 3)``, outward unit vertex normals: the analytic gradient of f at the
+        vertices (toward f > 0), see :func:`orient`; the faces wind the same way.
     resolution : int
         Samples per axis of the grid.
     spacing : tuple of float
@@ -157,13 +160,56 @@ def build_mesh(surface, resolution, bbox=None):
         t1 = time.perf_counter()
         if not (values.min() < 0.0 < values.max()):
             raise ValueError(f"mesh_peer: f has no sign change on the {resolution}³ grid of {surface.name or 'surface'}")
-        verts, faces, normals, _ = marching_cubes(values, level=0.0, spacing=spacing, allow_degenerate=False)
+        verts, faces, _, _ = marching_cubes(values, level=0.0, spacing=spacing, allow_degenerate=False)
         del values
         verts = (verts + origin).astype(np.float32)
+        faces, normals = orient(surface, verts, faces)
         t2 = time.perf_counter()
     return MeshPeer(vertices=verts, faces=faces.astype(np.uint32), normals=normals.astype(np.float32),
                     resolution=int(resolution), spacing=spacing, sample_seconds=t1 - t0,
                     extract_seconds=t2 - t1, peak_rss_delta=int(rss.delta))
+
+
+def face_normals(vertices, faces):
+    """Unnormalised face normals ``(v1 - v0) x (v2 - v0)`` (float64, length = twice the area)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    return np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
+
+
+def orient(surface, vertices, faces):
+    """Outward unit vertex normals and faces wound the same way.
+
+    scikit-image's ``marching_cubes`` normals come from the grid's finite differences: they point
+    toward decreasing f and ignore an anisotropic ``spacing``. Instead, every vertex gets the
+    analytic gradient of f (float64, :meth:`Surface.gradient`), i.e. the normal toward f > 0 in
+    object-space units; where the gradient vanishes (a singular point) or is not finite, the
+    area-weighted mean of the adjacent faces' normals is used. The faces are then reversed if most
+    of them (by area) wind against those normals, so that winding and shading normals agree.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        Faces ``(F, 3)`` and unit vertex normals ``(V, 3)`` float64.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    grad = np.stack([np.asarray(g, dtype=np.float64) * np.ones(len(v))
+                     for g in surface.gradient(v[:, 0], v[:, 1], v[:, 2])], axis=1)
+    length = np.linalg.norm(grad, axis=1)
+    fn = face_normals(v, faces)
+    weight = np.einsum("ij,ij->i", fn, grad[faces].sum(axis=1))
+    if np.sum(np.sign(weight) * np.linalg.norm(fn, axis=1)) < 0.0:
+        faces = faces[:, ::-1]
+        fn = -fn
+    good = np.isfinite(length) & (length > settings.MESH_PEER_MIN_GRADIENT * np.nanmax(length, initial=0.0))
+    normals = np.zeros_like(v)
+    normals[good] = grad[good] / length[good, None]
+    if not good.all():
+        summed = np.zeros_like(v)
+        for k in range(3):
+            np.add.at(summed, faces[:, k], fn)
+        bad = ~good
+        normals[bad] = summed[bad] / np.maximum(np.linalg.norm(summed[bad], axis=1, keepdims=True), 1e-300)
+    return np.ascontiguousarray(faces), normals
 
 
 def to_mitsuba(peer, bsdf=None):

@@ -115,7 +115,7 @@ BOUNDS_MAX_CELLS = 1 << 11
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
 SEGMENT_MERGE_FRACTION = 1e-3
 
-# --- cli.py (SHAPE) -----------------------------------------------------------------------
+# --- cli.py, imagefiles.py (CLI) -----------------------------------------------------------------------
 
 #: Variant of ``mitsuba-algebraic render`` unless ``--variant`` is given.
 CLI_DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -125,6 +125,36 @@ CLI_MAX_LANES_PER_PASS = 1 << 21
 
 #: The CLI renders in about this many passes (fewer if spp is smaller) to show progress.
 CLI_PROGRESS_PASSES = 8
+
+#: Largest film side the CLI accepts (pixels); Mitsuba/Dr.Jit index a film's samples with 32-bit
+#: integers, so the full image must also stay below ``CLI_MAX_IMAGE_VALUES`` floats.
+CLI_MAX_SIDE = 1 << 16
+
+#: Most float values (pixels × channels) of the image the CLI assembles (uint32 indexing).
+CLI_MAX_IMAGE_VALUES = (1 << 32) - 1
+
+#: Most samples per pixel the CLI accepts (Mitsuba's sample counts are 32-bit).
+CLI_MAX_SPP = 1 << 24
+
+#: Bytes of host and JIT memory one traced lane (ray) of a pass needs, with margin: the peak RSS
+#: of a 2^21-lane ``algebraic_path`` pass of ``scenes/figure1.xml`` (isolator, max_depth 2,
+#: llvm_ad_rgb) divided by the lanes was ~480 B; the memory check uses this figure.
+CLI_BYTES_PER_LANE = 1024
+
+#: Fraction of the available memory (MemAvailable, or the address-space limit) a render may plan to use.
+CLI_MEMORY_FRACTION = 0.8
+
+#: Scanlines per write of the uncompressed EXR writer (bounds its temporary buffer).
+CLI_EXR_ROWS_PER_WRITE = 64
+
+#: zlib level of the PNG preview (1: fastest; 1080p RGB in ~0.1 s, ~20 % larger than level 6).
+CLI_PNG_ZLIB_LEVEL = 1
+
+#: Bytes read from an existing PNG to find the preview mark (signature, IHDR and tEXt come first).
+CLI_PREVIEW_SNIFF_BYTES = 256
+
+#: Longest excerpt of a user's input quoted in an error message (characters).
+CLI_ERROR_EXCERPT = 60
 
 # --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
 
@@ -193,6 +223,10 @@ ISOLATE_ERROR_BOUND = "relative"
 #: Grid points of f evaluated per numpy batch when sampling the marching-cubes grid (bounds the
 #: float64 temporaries to ~100 MB whatever the resolution; a 512^3 grid is sampled in slabs).
 MESH_PEER_CHUNK = 1 << 21
+
+#: A mesh-peer vertex whose |grad f| is below this fraction of the largest |grad f| on the mesh
+#: (a singular point) takes the mean of its faces' normals instead of the gradient direction.
+MESH_PEER_MIN_GRADIENT = 1e-9
 
 #: Seconds between RSS samples while a mesh is built (peak-memory estimate).
 MESH_PEER_RSS_POLL = 0.01

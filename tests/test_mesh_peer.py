@@ -102,3 +102,62 @@ def test_bad_input():
         mesh_peer.build_mesh(Surface.from_equation("x^2 + y^2 + z^2 + 1", bbox=((-1, -1, -1), (1, 1, 1))), 8)
     with pytest.raises(ValueError, match="bbox"):
         mesh_peer.build_mesh(Surface.from_equation("x^2 + y^2 + z^2 - 1"), 8)
+
+
+def _torus_normal(p):
+    """Closed-form outward unit normal of the preset torus (axis z, R = TORUS_R): from the nearest
+    point of the core circle to p."""
+    ring = p.copy()
+    ring[:, 2] = 0.0
+    ring *= presets.TORUS_R / np.linalg.norm(ring, axis=1, keepdims=True)
+    n = p - ring
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+@pytest.fixture(scope="module")
+def torus_mesh():
+    """The torus on its non-cubic box [-1.5, 1.5]^2 x [-0.5, 0.5]: 40 samples per axis give the
+    spacing 0.077 in x and y but 0.026 in z (anisotropic, where scikit-image's normals are wrong)."""
+    return mesh_peer.build_mesh(presets.get("torus"), 40)
+
+
+def test_vertex_normals_are_the_outward_normal_on_a_non_cubic_box(torus_mesh):
+    """scikit-image's own normals on this grid point inward and are skewed by the spacing
+    (median |cos| 0.94 to the true normal, measured); the mesh's normals must be the outward
+    analytic normal at the vertices: every cosine > 0 and median > 0.999 (vertices lie O(h^2) off
+    the surface, so their normals match the closed form at the vertex to ~1e-4)."""
+    assert torus_mesh.spacing[2] < 0.5 * torus_mesh.spacing[0]
+    cos = np.sum(torus_mesh.normals * _torus_normal(torus_mesh.vertices.astype(np.float64)), axis=1)
+    assert np.median(cos) > 0.999, np.median(cos)
+    assert cos.min() > 0.0, cos.min()
+    np.testing.assert_allclose(np.linalg.norm(torus_mesh.normals, axis=1), 1.0, atol=1e-6)
+
+
+def test_face_winding_agrees_with_the_normals(torus_mesh):
+    """Mitsuba takes a triangle's geometric normal from its winding: every face must wind so that
+    (v1 - v0) x (v2 - v0) points outward (positive cosine to the closed form at its centroid)."""
+    v = torus_mesh.vertices.astype(np.float64)
+    f = torus_mesh.faces.astype(np.int64)
+    fn = mesh_peer.face_normals(v, f)
+    area = np.linalg.norm(fn, axis=1)
+    keep = area > 1e-12
+    cos = np.sum(fn[keep] / area[keep, None] * _torus_normal(v[f[keep]].mean(axis=1)), axis=1)
+    assert cos.min() > 0.0, cos.min()
+    assert np.median(cos) > 0.99
+
+
+def test_mesh_shading_normals_in_mitsuba_face_the_camera_on_the_torus(torus_mesh):
+    """Render level: rays from outside that hit the torus mesh see shading normals (interpolated
+    vertex normals, as Mitsuba shades them) facing them and within 2 degrees of the closed form
+    for the median hit."""
+    rng = np.random.default_rng(3)
+    target = rng.uniform(-1.2, 1.2, size=(4000, 3)) * [1.0, 1.0, 0.3]
+    o = np.tile([0.3, -0.2, 3.0], (len(target), 1))
+    d = target - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    scene, _, _ = mesh_peer.to_mitsuba(torus_mesh)
+    t, hit, n = mesh_peer.first_hit(scene, o, d, normals=True)
+    assert hit.sum() > 500
+    p = o[hit] + t[hit, None] * d[hit]
+    assert np.all(np.sum(n[hit] * d[hit], axis=1) < 0.0)
+    assert np.median(np.sum(n[hit] * _torus_normal(p), axis=1)) > np.cos(np.radians(2.0))
