@@ -2,9 +2,15 @@
 
 Commands:
 
-``render SCENE.xml -o OUT.exr [--spp N] [--variant V] [--res WxH] [-D key=value]...``
-    Renders a Mitsuba XML scene (algebraic shapes included) to an OpenEXR image plus an sRGB
-    PNG preview next to it, in passes so that progress is shown, and prints the render time.
+``render SCENE.xml [-o OUT.exr] [--preview OUT.png | --no-preview] [--force] [--spp N] [--variant V] [--res WxH] [-D key=value]... [--seed S]``
+    Renders a Mitsuba XML scene (algebraic shapes included) to a float32 OpenEXR image (all film
+    channels, uncompressed) plus an sRGB PNG preview, in passes of at most
+    ``settings.CLI_MAX_LANES_PER_PASS`` rays (the image is split into crop windows when its pixels
+    alone exceed that), showing progress, and prints the render time. Every argument is checked
+    before the scene is loaded or rendered: the resolution, spp and seed ranges, the variant (JIT
+    variants only), that the outputs can be written, are not the scene file, and that the preview
+    does not replace a PNG this command did not write (``--force`` allows it), and that the image
+    and one pass fit in the available memory. Ctrl-C stops a render at once (nothing is written).
 
 ``compare SCENE.xml --methods SPEC... [--reference] [--res WxH] [-D key=value]... [-o OUTDIR]``
     Compares intersection methods on the scene's primary rays against the float64 reference
@@ -17,22 +23,41 @@ pair and listing the ``add_`` function in :data:`COMMANDS`.
 """
 import argparse
 import math
+import os
 import pathlib
+import resource
+import signal
 import sys
+import tempfile
 import time
 
 from . import compare
+from . import imagefiles
 from . import settings
 
-
+#: When this module was imported (the ``setup`` stage of ``--timings`` starts here).
+_IMPORTED = time.perf_counter()
 # ---------------------------------------------------------------------- argument types
+def excerpt(text, limit=None):
+    """``text`` quoted for an error message, cut to ``settings.CLI_ERROR_EXCERPT`` characters."""
+    limit = settings.CLI_ERROR_EXCERPT if limit is None else limit
+    text = str(text)
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
+
+
 def parse_resolution(text):
-    """``"WxH"`` -> ``(W, H)`` positive ints (an ``argparse.ArgumentTypeError`` otherwise)."""
+    """``"WxH"`` -> ``(W, H)``: positive ints up to ``settings.CLI_MAX_SIDE`` (``ArgumentTypeError`` otherwise)."""
     parts = text.lower().split("x")
-    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts) or min(int(p) for p in parts) < 1:
-        raise argparse.ArgumentTypeError(f"invalid resolution {text!r}: expected WIDTHxHEIGHT with positive "
-                                         "integers, e.g. 320x240")
-    return int(parts[0]), int(parts[1])
+    if len(parts) != 2 or not all(p.strip().isdigit() and len(p.strip()) < 12 for p in parts):
+        raise argparse.ArgumentTypeError(f"invalid resolution {excerpt(text)}: expected WIDTHxHEIGHT with "
+                                         f"integers in [1, {settings.CLI_MAX_SIDE}], e.g. 320x240")
+    size = int(parts[0]), int(parts[1])
+    if not all(1 <= n <= settings.CLI_MAX_SIDE for n in size):
+        raise argparse.ArgumentTypeError(f"invalid resolution {excerpt(text)}: width and height must be in "
+                                         f"[1, {settings.CLI_MAX_SIDE}]")
+    return size
 
 
 def parse_define(text):
@@ -40,65 +65,173 @@ def parse_define(text):
     key, sep, value = text.partition("=")
     key = key.strip()
     if not sep or not key.isidentifier():
-        raise argparse.ArgumentTypeError(f"invalid define {text!r}: expected key=value, e.g. -D spp=64")
+        raise argparse.ArgumentTypeError(f"invalid define {excerpt(text)}: expected key=value, e.g. -D spp=64")
     return key, value
 
 
-def parse_positive_int(text):
-    if not text.isdigit() or int(text) < 1:
-        raise argparse.ArgumentTypeError(f"invalid value {text!r}: expected a positive integer")
+def parse_spp(text):
+    """Samples per pixel: an int in ``[1, settings.CLI_MAX_SPP]``."""
+    if not text.isdigit() or not 1 <= int(text) <= settings.CLI_MAX_SPP:
+        raise argparse.ArgumentTypeError(f"invalid value {excerpt(text)}: expected an integer in "
+                                         f"[1, {settings.CLI_MAX_SPP}]")
     return int(text)
 
 
-def parse_variant(text):
-    """A Mitsuba variant name among ``mi.variants()``."""
+def parse_seed(text):
+    """Seed of the first pass: an int in the range of uint32, ``[0, 2^32 - 1]``."""
+    if not text.isdigit() or int(text) > 0xFFFFFFFF:
+        raise argparse.ArgumentTypeError(f"invalid value {excerpt(text)}: expected an integer in "
+                                         f"[0, {0xFFFFFFFF}] (a uint32)")
+    return int(text)
+
+
+def supported_variants():
+    """The installed Mitsuba variants the plugins run on: the JIT ones (``llvm_*``, ``cuda_*``)."""
     import mitsuba as mi
-    if text not in mi.variants():
-        raise argparse.ArgumentTypeError(f"unknown variant {text!r}; accepted: {', '.join(mi.variants())} "
-                                         "(this package's integrators need a JIT variant: llvm_* or cuda_*)")
+    return [v for v in mi.variants() if v.startswith(("llvm_", "cuda_"))]
+
+
+def parse_variant(text):
+    """A JIT Mitsuba variant among :func:`supported_variants`."""
+    supported = supported_variants()
+    if text not in supported:
+        import mitsuba as mi
+        kind = "unsupported" if text in mi.variants() else "unknown"
+        raise argparse.ArgumentTypeError(f"{kind} variant {excerpt(text)}; supported: {', '.join(supported)} "
+                                         "(the algebraic shape needs a JIT variant: llvm_* or cuda_*)")
     return text
 
 
 def existing_file(text):
     path = pathlib.Path(text)
     if not path.is_file():
-        raise argparse.ArgumentTypeError(f"scene file {text!r} does not exist")
+        raise argparse.ArgumentTypeError(f"scene file {excerpt(text)} does not exist")
     return path
 
 
-def exr_path(text):
-    path = pathlib.Path(text)
-    if path.suffix.lower() != ".exr":
-        raise argparse.ArgumentTypeError(f"output {text!r} must end in .exr (a PNG preview is written next to it)")
-    return path
+def _suffixed(suffix, what):
+    def parse(text):
+        path = pathlib.Path(text)
+        if path.suffix.lower() != suffix:
+            raise argparse.ArgumentTypeError(f"{what} {excerpt(text)} must end in {suffix}")
+        return path
+    parse.__name__ = f"{suffix[1:]}_path"
+    return parse
 
 
-# ---------------------------------------------------------------------- render
-def add_render_command(subparsers):
-    """Declare ``mitsuba-algebraic render``."""
-    p = subparsers.add_parser(
-        "render", help="render a Mitsuba XML scene to EXR (+ PNG preview)",
-        description="Render a Mitsuba XML scene (with 'algebraic' shapes) to an OpenEXR image and an sRGB PNG "
-                    "preview next to it, showing progress and the render time.")
-    p.add_argument("scene", type=existing_file, metavar="SCENE.xml", help="Mitsuba 3 XML scene file")
-    p.add_argument("-o", "--output", type=exr_path, default=None, metavar="OUT.exr",
-                   help="output image (default: SCENE's name with .exr, in the current directory)")
-    p.add_argument("--spp", type=parse_positive_int, default=None, metavar="N",
-                   help="samples per pixel (default: the scene's sampler)")
-    p.add_argument("--variant", type=parse_variant, default=settings.CLI_DEFAULT_VARIANT, metavar="V",
-                   help=f"Mitsuba variant (default: {settings.CLI_DEFAULT_VARIANT})")
-    p.add_argument("--res", type=parse_resolution, default=None, metavar="WxH",
-                   help="film resolution override, e.g. 640x480 (default: the scene's film)")
-    p.add_argument("-D", dest="defines", type=parse_define, action="append", default=[], metavar="key=value",
-                   help="set a scene parameter $key (repeatable), e.g. -D basis=monomial")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first pass (default: 0)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
-    p.set_defaults(run=run_render)
+exr_path = _suffixed(".exr", "output")
+png_path = _suffixed(".png", "preview")
 
 
+# ---------------------------------------------------------------------- checks before rendering
+def writable_problem(path, kind="file"):
+    """Why ``path`` cannot be written as a ``kind`` (``"file"`` or ``"folder"``), or ``None``.
+
+    Nothing is created or truncated: an existing file is opened for appending, a new one is
+    probed with a temporary file in the nearest existing folder above it.
+    """
+    path = pathlib.Path(path)
+    if kind == "file" and path.is_dir():
+        return f"{path} is a directory"
+    if kind == "folder" and path.exists() and not path.is_dir():
+        return f"{path} exists and is not a directory"
+    if kind == "file" and path.exists():
+        if not path.is_file():
+            return f"{path} exists and is not a regular file"
+        try:
+            with open(path, "ab"):
+                pass
+        except OSError as error:
+            return f"{path} is not writable ({error.strerror})"
+        return None
+    folder = path if kind == "folder" else path.parent
+    folder = pathlib.Path(os.path.abspath(folder))
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir():
+        return f"{folder} (above {path}) is not a directory"
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".mitsuba-algebraic-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as error:
+        return f"cannot create files in {folder} ({error.strerror})"
+    return None
+
+
+def _same_file(a, b):
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def output_problems(args):
+    """Errors about the render's outputs (``args.output``, ``args.preview``), checked before loading."""
+    problems = []
+    for flag, path in (("-o", args.output), ("--preview", args.preview)):
+        if path is None:
+            continue
+        if _same_file(path, args.scene):
+            problems.append(f"{flag} {path} is the scene file itself; choose another name")
+            continue
+        problem = writable_problem(path)
+        if problem:
+            problems.append(f"{flag}: {problem}")
+    preview = args.preview
+    if preview is not None and preview.is_file() and not args.force and not imagefiles.is_preview(preview):
+        problems.append(f"{preview} exists and is not a preview written by mitsuba-algebraic; refusing to "
+                        "overwrite it (use --preview PATH, --no-preview, or --force)")
+    return problems
+
+
+def available_memory():
+    """Bytes this process may still allocate: MemAvailable, capped by the address-space limit.
+
+    Returns ``None`` where neither is known (non-Linux without a limit).
+    """
+    candidates = []
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    candidates.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+    if limit != resource.RLIM_INFINITY:
+        used = 0
+        try:
+            with open("/proc/self/status") as fh:
+                for line in fh:
+                    if line.startswith("VmSize:"):
+                        used = int(line.split()[1]) * 1024
+        except (OSError, ValueError, IndexError):
+            pass
+        candidates.append(max(limit - used, 0))
+    return min(candidates) if candidates else None
+
+
+def memory_needed(width, height, channels, tiles):
+    """Bytes a render needs: the float32 image and its 8-bit preview (three copies while it is
+    compressed) on the host, plus the largest pass (``settings.CLI_BYTES_PER_LANE`` per traced ray
+    and the film's storage of its window)."""
+    lanes = max(w * h * count for (_, _, w, h), passes in tiles for count in passes)
+    window = max(w * h for (_, _, w, h), _ in tiles)
+    preview = 3 * width * height  # pixels, filtered rows and their bytes for zlib: three copies
+    return 4 * width * height * channels + 3 * preview + lanes * settings.CLI_BYTES_PER_LANE \
+        + 4 * window * (channels + 2)
+
+
+def _gib(n):
+    return f"{n / 2**30:.2f} GiB"
+
+
+# ---------------------------------------------------------------------- planning
 def plan_passes(spp, pixels):
-    """Split ``spp`` samples per pixel into passes: at most ``settings.CLI_MAX_LANES_PER_PASS`` rays
-    each (bounded memory) and about ``settings.CLI_PROGRESS_PASSES`` of them (visible progress).
+    """Split ``spp`` samples per pixel over ``pixels`` pixels into passes: at most
+    ``settings.CLI_MAX_LANES_PER_PASS`` rays each where ``pixels`` allows (see :func:`plan_tiles`)
+    and about ``settings.CLI_PROGRESS_PASSES`` of them (visible progress).
 
     Returns
     -------
@@ -111,91 +244,231 @@ def plan_passes(spp, pixels):
     return [base + (1 if i < extra else 0) for i in range(count)]
 
 
+def plan_tiles(width, height, spp, border):
+    """Crop windows and passes so that no pass traces more than ``settings.CLI_MAX_LANES_PER_PASS`` rays.
+
+    An image of at most that many pixels is one window; a larger one is cut into square tiles
+    whose windows, grown by ``border`` pixels on each side (the reconstruction filter's radius, so
+    the kept pixels get every sample a full-frame render would give them), fit the bound.
+
+    Returns
+    -------
+    list of ((x, y, w, h), list of int)
+        Per tile: the rendered window (grown by the border, clipped to the image) and its passes
+        (:func:`plan_passes`). The kept part of each window is :func:`tile_interior`.
+    """
+    bound = settings.CLI_MAX_LANES_PER_PASS
+    if width * height <= bound:
+        return [((0, 0, width, height), plan_passes(spp, width * height))]
+    side = max(1, math.isqrt(bound) - 2 * border)
+    tiles = []
+    for y0 in range(0, height, side):
+        for x0 in range(0, width, side):
+            x1, y1 = min(x0 + side, width), min(y0 + side, height)
+            ex0, ey0 = max(0, x0 - border), max(0, y0 - border)
+            ex1, ey1 = min(width, x1 + border), min(height, y1 + border)
+            window = (ex0, ey0, ex1 - ex0, ey1 - ey0)
+            tiles.append((window, plan_passes(spp, window[2] * window[3])))
+    return tiles
+
+
+def tile_interior(window, width, height, border, single):
+    """The pixels ``(x, y, w, h)`` a window contributes (its interior; the whole window if ``single``)."""
+    x, y, w, h = window
+    if single:
+        return window
+    x0 = x if x == 0 else x + border
+    y0 = y if y == 0 else y + border
+    x1 = x + w if x + w == width else x + w - border
+    y1 = y + h if y + h == height else y + h - border
+    return x0, y0, x1 - x0, y1 - y0
+
+
+# ---------------------------------------------------------------------- render
+def add_render_command(subparsers):
+    """Declare ``mitsuba-algebraic render``."""
+    p = subparsers.add_parser(
+        "render", help="render a Mitsuba XML scene to EXR (+ PNG preview)",
+        description="Render a Mitsuba XML scene (with 'algebraic' shapes) to a float32 OpenEXR image and an sRGB "
+                    "PNG preview, showing progress and the render time. Arguments and outputs are checked before "
+                    "anything is loaded; the preview never replaces a PNG this command did not write unless "
+                    "--force is given.")
+    p.add_argument("scene", type=existing_file, metavar="SCENE.xml", help="Mitsuba 3 XML scene file")
+    p.add_argument("-o", "--output", type=exr_path, default=None, metavar="OUT.exr",
+                   help="output image, float32 OpenEXR, uncompressed (default: SCENE's name with .exr, in the "
+                        "current directory)")
+    p.add_argument("--preview", type=png_path, default=None, metavar="PREVIEW.png",
+                   help="sRGB 8-bit PNG preview (default: OUT with .png)")
+    p.add_argument("--no-preview", action="store_true", help="write no PNG preview")
+    p.add_argument("--force", action="store_true",
+                   help="overwrite an existing preview PNG even if this command did not write it")
+    p.add_argument("--spp", type=parse_spp, default=None, metavar="N",
+                   help=f"samples per pixel, 1 to {settings.CLI_MAX_SPP} (default: the scene's sampler)")
+    p.add_argument("--variant", type=parse_variant, default=settings.CLI_DEFAULT_VARIANT, metavar="V",
+                   help=f"Mitsuba JIT variant, llvm_* or cuda_* (default: {settings.CLI_DEFAULT_VARIANT})")
+    p.add_argument("--res", type=parse_resolution, default=None, metavar="WxH",
+                   help="film resolution override, e.g. 640x480 (default: the scene's film)")
+    p.add_argument("-D", dest="defines", type=parse_define, action="append", default=[], metavar="key=value",
+                   help="set a scene parameter $key (repeatable), e.g. -D basis=monomial")
+    p.add_argument("--seed", type=parse_seed, default=0,
+                   help="seed of the first pass, a uint32; pass i uses seed + i (default: 0)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    p.add_argument("--timings", action="store_true",
+                   help="print the seconds of each stage (setup: from importing this module to loading, "
+                        "load, render, channel_names, exr, png) to stderr")
+    p.set_defaults(run=run_render)
+
+
+def _set_window(sensor, window):
+    """Render only the crop window ``(x, y, w, h)`` of the sensor's film."""
+    import mitsuba as mi
+    params = mi.traverse(sensor)
+    params["film.crop_offset"] = mi.ScalarPoint2u(window[0], window[1])
+    params["film.crop_size"] = mi.ScalarVector2u(window[2], window[3])
+    params.update()
+
+
 def render_passes(scene, spp, seed=0, progress=None):
-    """Render ``scene``'s first sensor with ``spp`` samples per pixel in passes.
+    """Render ``scene``'s first sensor with ``spp`` samples per pixel, in passes and crop windows of
+    at most ``settings.CLI_MAX_LANES_PER_PASS`` rays (:func:`plan_tiles`).
 
     Parameters
     ----------
     scene : mi.Scene
     spp : int
     seed : int
-        Seed of the first pass; pass ``i`` uses ``seed + i``.
+        Seed of the first pass; the i-th pass (over all windows) uses ``seed + i``.
     progress : callable, optional
-        Called after each pass as ``progress(done_spp, spp, elapsed_s)``.
+        Called after each pass as ``progress(done_fraction, elapsed_s, passes_done, passes)``.
 
     Returns
     -------
-    (mi.TensorXf, float)
-        The image (the spp-weighted mean of the passes) and the wall time in seconds.
+    (numpy.ndarray, float)
+        The ``(H, W, C)`` float32 image (per pixel the spp-weighted mean of the passes) and the wall
+        time in seconds, every kernel waited for.
     """
     import drjit as dr
     import mitsuba as mi
-    film = scene.sensors()[0].film()
-    passes = plan_passes(spp, film.crop_size()[0] * film.crop_size()[1])
+    import numpy as np
+    sensor = scene.sensors()[0]
+    film = sensor.film()
+    width, height = (int(v) for v in film.crop_size())
+    origin = tuple(int(v) for v in film.crop_offset())
+    border = math.ceil(film.rfilter().radius())
+    tiles = plan_tiles(width, height, spp, border)
+    single = len(tiles) == 1
+    total_work = sum(w * h * sum(p) for (_, _, w, h), p in tiles)
+    runs = sum(len(p) for _, p in tiles)
     start = time.perf_counter()
-    total, done = None, 0
-    for index, count in enumerate(passes):
-        image = mi.render(scene, spp=count, seed=seed + index) * count
-        total = image if total is None else total + image
-        dr.eval(total)
-        done += count
-        if progress is not None:
-            progress(done, spp, time.perf_counter() - start)
-    total = total / spp
-    dr.eval(total)
-    return total, time.perf_counter() - start
+    image, run, done = None, 0, 0
+    try:
+        for window, passes in tiles:
+            if not single:
+                _set_window(sensor, (origin[0] + window[0], origin[1] + window[1], window[2], window[3]))
+            total = None
+            for count in passes:
+                part = mi.render(scene, spp=count, seed=seed + run) * count
+                total = part if total is None else total + part
+                dr.eval(total)
+                dr.sync_thread()  # honest timing: the LLVM backend launches asynchronously
+                run += 1
+                done += window[2] * window[3] * count
+                if progress is not None:
+                    progress(done / total_work, time.perf_counter() - start, run, runs)
+            tile = np.array(total / spp, dtype=np.float32)
+            if image is None:
+                image = np.empty((height, width, tile.shape[2]), dtype=np.float32)
+            x, y, w, h = tile_interior(window, width, height, border, single)
+            image[y:y + h, x:x + w] = tile[y - window[1]:y - window[1] + h, x - window[0]:x - window[0] + w]
+    finally:
+        if not single:
+            _set_window(sensor, (origin[0], origin[1], width, height))
+    return image, time.perf_counter() - start
 
 
 def _progress_printer(stream):
     tty = stream.isatty()
 
-    def report(done, spp, elapsed):
-        left = elapsed * (spp - done) / done
-        start, end = ("\r", "\n" if done == spp else "") if tty else ("", "\n")
-        stream.write(f"{start}  {done}/{spp} spp ({100 * done // spp:3d}%), "
-                     f"{elapsed:6.1f} s elapsed, ~{left:5.1f} s left{end}")
+    def report(fraction, elapsed, run, runs):
+        left = elapsed * (1.0 - fraction) / fraction
+        start, end = ("\r", "\n" if run == runs else "") if tty else ("", "\n")
+        note = " (1st pass includes kernel compilation)" if run == 1 and runs > 1 else ""
+        stream.write(f"{start}  pass {run}/{runs} ({100 * fraction:5.1f}%), {elapsed:6.1f} s elapsed, "
+                     f"~{left:6.1f} s left{note}{end}")
         stream.flush()
     return report
 
 
-def write_images(image, exr, channel_names=()):
-    """Write ``image`` (H×W×C tensor) to ``exr`` (float32 OpenEXR) and an sRGB 8-bit PNG preview next to it.
+def film_channel_names(film, integrator, channels):
+    """Names of the ``channels`` channels :func:`mi.render` returns for ``film`` and ``integrator``.
 
-    The PNG shows the first three channels (or the single channel of a one-channel image), clamped
-    to [0, 1] after the sRGB transfer curve (``mi.Bitmap.convert``).
+    Mitsuba names them when it develops a bitmap; to avoid developing the full film again, the
+    (already rendered) film is re-prepared with a 1x1 crop and that bitmap is asked. The film's crop
+    is restored.
+    """
+    import mitsuba as mi
+    params = mi.traverse(film)
+    offset, size = mi.ScalarPoint2u(film.crop_offset()), mi.ScalarVector2u(film.crop_size())
+    params["crop_size"] = mi.ScalarVector2u(1, 1)
+    params.update()
+    try:
+        film.prepare(integrator.aov_names())
+        bitmap = film.bitmap()
+        struct = bitmap.struct_()
+        names = [struct[i].name for i in range(bitmap.channel_count())]
+    finally:
+        params["crop_offset"] = offset
+        params["crop_size"] = size
+        params.update()
+    if len(names) != channels:
+        names = [f"channel{i}" for i in range(channels)]
+    return names
+
+
+def preview_pixels(image):
+    """8-bit sRGB preview (H, W, 3) or (H, W) of an (H, W, C) float image: the first three channels
+    (or the first of a one- or two-channel image), clamped to [0, 1] after the sRGB transfer curve.
+    Computed with Dr.Jit (vectorised on the active variant's backend)."""
+    import drjit as dr
+    import mitsuba as mi
+    import numpy as np
+    rgb = image[..., :3] if image.shape[2] >= 3 else image[..., :1]
+    pixels = np.empty(rgb.shape, dtype=np.uint8)
+    rows = max(1, settings.CLI_PREVIEW_BLOCK // (rgb.shape[1] * rgb.shape[2]))
+    for y in range(0, rgb.shape[0], rows):  # in blocks: temporaries stay small at any resolution
+        x = dr.clip(mi.Float(np.ascontiguousarray(rgb[y:y + rows]).ravel()), 0.0, 1.0)
+        srgb = dr.select(x <= 0.0031308, 12.92 * x, 1.055 * dr.power(x, 1.0 / 2.4) - 0.055)
+        pixels[y:y + rows] = np.array(mi.UInt32(dr.fma(srgb, 255.0, 0.5)), dtype=np.uint8).reshape(
+            pixels[y:y + rows].shape)
+    return pixels if rgb.shape[2] == 3 else pixels[..., 0]
+
+
+def write_images(image, exr, channel_names, preview=None, timings=None):
+    """Write ``image`` ((H, W, C) float32) to ``exr`` (uncompressed float32 OpenEXR, channels named
+    ``channel_names``) and, unless ``preview`` is None, its 8-bit sRGB PNG (:func:`preview_pixels`).
+
+    ``timings``, a dict, receives the seconds of ``exr`` and ``png``.
 
     Returns
     -------
-    pathlib.Path
-        The PNG's path.
+    list of pathlib.Path
+        The files written.
     """
-    import mitsuba as mi
-    import numpy as np
-    array = np.ascontiguousarray(np.array(image, dtype=np.float32))
-    if array.ndim == 2:
-        array = array[..., None]
-    channels = array.shape[2]
-    if channels == 3:
-        bitmap = mi.Bitmap(array, mi.Bitmap.PixelFormat.RGB)
-    elif channels == 1:
-        bitmap = mi.Bitmap(array, mi.Bitmap.PixelFormat.Y)
-    elif len(channel_names) == channels:
-        bitmap = mi.Bitmap(array, mi.Bitmap.PixelFormat.MultiChannel, list(channel_names))
-    else:
-        bitmap = mi.Bitmap(array, mi.Bitmap.PixelFormat.MultiChannel)
-    exr.parent.mkdir(parents=True, exist_ok=True)
-    bitmap.write(str(exr))
-    preview = array[..., :3] if channels >= 3 else array[..., :1]
-    fmt = mi.Bitmap.PixelFormat.RGB if preview.shape[2] == 3 else mi.Bitmap.PixelFormat.Y
-    png = exr.with_suffix(".png")
-    mi.Bitmap(np.ascontiguousarray(preview), fmt).convert(fmt, mi.Struct.Type.UInt8, srgb_gamma=True).write(str(png))
-    return png
-
-
-def _film_channel_names(film):
-    bitmap = film.bitmap()
-    struct = bitmap.struct_()
-    return [struct[i].name for i in range(bitmap.channel_count())]
+    timings = {} if timings is None else timings
+    written = []
+    for path in (exr, preview):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    imagefiles.write_exr(exr, image, channel_names)
+    written.append(exr)
+    timings["exr"] = time.perf_counter() - start
+    if preview is not None:
+        start = time.perf_counter()
+        imagefiles.write_png(preview, preview_pixels(image))
+        written.append(preview)
+        timings["png"] = time.perf_counter() - start
+    return written
 
 
 def use_variant(variant, command):
@@ -208,39 +481,90 @@ def use_variant(variant, command):
     try:
         mi.set_variant(variant)
     except (ImportError, AttributeError, RuntimeError) as error:
-        print(f"mitsuba-algebraic {command}: error: variant {variant!r} is not usable here: {error}",
-              file=sys.stderr)
+        print(f"mitsuba-algebraic {command}: error: variant {variant!r} is not usable here: "
+              f"{excerpt(error, 300)}", file=sys.stderr)
         return False
     import mitsuba_algebraic
     mitsuba_algebraic.register()
     return True
 
 
+def _fail(message, status=1):
+    print(f"mitsuba-algebraic render: error: {message}", file=sys.stderr)
+    return status
+
+
+def _render_problems(sensor, scene, spp, seed, width, height):
+    """Errors about a loaded scene's render (image size, seed range, memory), or an empty list."""
+    film = sensor.film()
+    channels = film.base_channels_count() + len(scene.integrator().aov_names())
+    problems = []
+    tiles = plan_tiles(width, height, spp, math.ceil(film.rfilter().radius()))
+    runs = sum(len(p) for _, p in tiles)
+    if seed + runs - 1 > 0xFFFFFFFF:
+        problems.append(f"--seed {seed}: this render takes {runs} passes with seeds seed..seed+{runs - 1}, which "
+                        f"must stay within a uint32; use --seed <= {0xFFFFFFFF - runs + 1}")
+    need, have = memory_needed(width, height, channels, tiles), available_memory()
+    if have is not None and need > settings.CLI_MEMORY_FRACTION * have:
+        problems.append(f"--res {width}x{height}, {spp} spp needs about {_gib(need)} of memory "
+                        f"({channels}-channel float32 image {_gib(4 * width * height * channels)} plus passes of at "
+                        f"most {settings.CLI_MAX_LANES_PER_PASS} rays); only {_gib(have)} is available "
+                        f"(MemAvailable or the address-space limit); lower --res")
+    return problems
+
+
 def run_render(args):
     """Run ``mitsuba-algebraic render`` (see :func:`add_render_command`); returns the exit status."""
+    args.output = args.output or pathlib.Path(args.scene.stem + ".exr")
+    if args.no_preview:
+        if args.preview is not None:
+            return _fail("--preview and --no-preview exclude each other", 2)
+    elif args.preview is None:
+        args.preview = args.output.with_suffix(".png")
+    problems = output_problems(args)
+    if problems:
+        return _fail("; ".join(problems), 2)
     if not use_variant(args.variant, "render"):
         return 2
     import mitsuba as mi
 
-    output = args.output or pathlib.Path(args.scene.stem + ".exr")
+    timings = {"setup": time.perf_counter() - _IMPORTED}
+    start = time.perf_counter()
     try:
         scene = mi.load_file(str(args.scene), **dict(args.defines))
     except (RuntimeError, ValueError, TypeError) as error:
-        print(f"mitsuba-algebraic render: error: cannot load {args.scene}: {error}", file=sys.stderr)
-        return 1
+        return _fail(f"cannot load {args.scene}: {excerpt(error, 500)}")
+    timings["load"] = time.perf_counter() - start
     if not scene.sensors():
-        print(f"mitsuba-algebraic render: error: {args.scene} has no sensor", file=sys.stderr)
-        return 1
+        return _fail(f"{args.scene} has no sensor")
     sensor = scene.sensors()[0]
     if args.res is not None:
         compare.set_resolution(sensor, args.res)
     spp = args.spp or sensor.sampler().sample_count()
-    width, height = sensor.film().crop_size()
+    width, height = (int(v) for v in sensor.film().crop_size())
+    problems = _render_problems(sensor, scene, spp, args.seed, width, height)
+    if problems:
+        return _fail("; ".join(problems), 2)
+    files = [str(p) for p in (args.output, args.preview) if p is not None]
     if not args.quiet:
-        print(f"Rendering {args.scene} ({width}x{height}, {spp} spp, {args.variant})", file=sys.stderr)
-    image, seconds = render_passes(scene, spp, args.seed, None if args.quiet else _progress_printer(sys.stderr))
-    png = write_images(image, output, _film_channel_names(sensor.film()))
-    print(f"Rendered {args.scene} ({width}x{height}, {spp} spp) in {seconds:.1f} s -> {output}, {png}")
+        print(f"Rendering {args.scene} ({width}x{height}, {spp} spp, {args.variant}) -> {', '.join(files)}; "
+              "Ctrl-C stops it", file=sys.stderr)
+    # Ctrl-C: the default action ends the process at once, also inside a running kernel (a
+    # Python handler would only run after it); nothing has been written yet.
+    previous = signal.signal(signal.SIGINT, signal.SIG_DFL)
+    try:
+        image, seconds = render_passes(scene, spp, args.seed, None if args.quiet else _progress_printer(sys.stderr))
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    timings["render"] = seconds
+    start = time.perf_counter()
+    names = film_channel_names(sensor.film(), scene.integrator(), image.shape[2])
+    timings["channel_names"] = time.perf_counter() - start
+    written = write_images(image, args.output, names, args.preview, timings)
+    print(f"Rendered {args.scene} ({width}x{height}, {spp} spp) in {seconds:.2f} s -> "
+          f"{', '.join(str(p) for p in written)}")
+    if args.timings:
+        print("timings: " + ", ".join(f"{k} {v:.3f} s" for k, v in timings.items()), file=sys.stderr)
     return 0
 
 

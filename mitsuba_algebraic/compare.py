@@ -52,6 +52,9 @@ from . import methods as method_options  # compare() has an argument named metho
 from . import reference
 from . import settings
 
+#: Files :func:`run` writes into its output folder: the figure and the CSV.
+OUTPUT_FILES = ("compare.png", "compare.csv")
+
 #: Columns of the CSV written by :func:`write_csv`.
 CSV_COLUMNS = (
     "method", "basis", "segments", "segment_length", "max_segments", "step", "root_finder",
@@ -554,8 +557,8 @@ def run(scene_path, methods, outdir, direct=False, defines=(), resolution=None,
     view = load_view(scene_path, defines, resolution)
     result = compare(view, methods, direct=direct, reps=reps, progress=progress)
     outdir = Path(outdir)
-    png = write_figure(result, outdir / "compare.png")
-    csv_path = write_csv(result.rows, outdir / "compare.csv")
+    png = write_figure(result, outdir / OUTPUT_FILES[0])
+    csv_path = write_csv(result.rows, outdir / OUTPUT_FILES[1])
     return result, png, csv_path
 
 
@@ -595,7 +598,8 @@ def add_command(subparsers):
                    help="also compare every method with the direct march of f (the paper's baseline), "
                         "besides the float64 reference")
     p.add_argument("-o", "--output", type=Path, default=Path("compare"), metavar="OUTDIR",
-                   help="output folder (default: ./compare)")
+                   help="output folder, created if missing; compare.png and compare.csv in it are replaced "
+                        "(default: ./compare). Checked before anything is loaded")
     p.add_argument("--res", type=cli.parse_resolution, default=None, metavar="WxH",
                    help="film resolution override, e.g. 320x240 (default: the scene's film)")
     p.add_argument("-D", dest="defines", type=cli.parse_define, action="append", default=[], metavar="key=value",
@@ -614,6 +618,13 @@ def run_command(args):
     """Run ``mitsuba-algebraic compare`` (see :func:`add_command`); returns the exit status."""
     import sys
     from . import cli
+    # before loading or rendering: the folder, then the files in it (e.g. a directory named compare.csv)
+    problems = [cli.writable_problem(args.output, "folder")] + [cli.writable_problem(args.output / name)
+                                                                for name in OUTPUT_FILES]
+    problem = next((p for p in problems if p), None)
+    if problem is not None:
+        print(f"mitsuba-algebraic compare: error: -o {args.output}: {problem}", file=sys.stderr)
+        return 2
     if not cli.use_variant(args.variant, "compare"):
         return 2
     start = time.perf_counter()

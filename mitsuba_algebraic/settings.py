@@ -115,7 +115,7 @@ BOUNDS_MAX_CELLS = 1 << 11
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
 SEGMENT_MERGE_FRACTION = 1e-3
 
-# --- cli.py, imagefiles.py (CLI) -----------------------------------------------------------------------
+# --- cli.py, imagefiles.py (CLI) ----------------------------------------------------------
 
 #: Variant of ``mitsuba-algebraic render`` unless ``--variant`` is given.
 CLI_DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -126,20 +126,22 @@ CLI_MAX_LANES_PER_PASS = 1 << 21
 #: The CLI renders in about this many passes (fewer if spp is smaller) to show progress.
 CLI_PROGRESS_PASSES = 8
 
-#: Largest film side the CLI accepts (pixels); Mitsuba/Dr.Jit index a film's samples with 32-bit
-#: integers, so the full image must also stay below ``CLI_MAX_IMAGE_VALUES`` floats.
+#: Largest film side the CLI accepts (pixels). Larger images are rendered in crop windows (so no
+#: film storage exceeds Dr.Jit's 32-bit sizes); what bounds them is memory, checked up front.
 CLI_MAX_SIDE = 1 << 16
-
-#: Most float values (pixels × channels) of the image the CLI assembles (uint32 indexing).
-CLI_MAX_IMAGE_VALUES = (1 << 32) - 1
 
 #: Most samples per pixel the CLI accepts (Mitsuba's sample counts are 32-bit).
 CLI_MAX_SPP = 1 << 24
 
-#: Bytes of host and JIT memory one traced lane (ray) of a pass needs, with margin: the peak RSS
-#: of a 2^21-lane ``algebraic_path`` pass of ``scenes/figure1.xml`` (isolator, max_depth 2,
-#: llvm_ad_rgb) divided by the lanes was ~480 B; the memory check uses this figure.
-CLI_BYTES_PER_LANE = 1024
+#: Bytes of memory one traced lane (ray) of a pass may need, for the CLI's up-front memory check.
+#: Measured: the CLI's peak RSS on ``scenes/figure1.xml`` (isolator, max_depth 2, 1 spp,
+#: llvm_ad_rgb) grew by 107 MB from 64x64 to 1448x1448 (2^21 lanes), 58 MB of which are the image
+#: and the film storage: ~25 B per lane. 256 B leaves room for integrators that keep more state
+#: per lane (evaluated loops, AD).
+CLI_BYTES_PER_LANE = 256
+
+#: Float values per block of the preview's sRGB conversion (bounds its temporaries).
+CLI_PREVIEW_BLOCK = 1 << 22
 
 #: Fraction of the available memory (MemAvailable, or the address-space limit) a render may plan to use.
 CLI_MEMORY_FRACTION = 0.8
@@ -149,6 +151,10 @@ CLI_EXR_ROWS_PER_WRITE = 64
 
 #: zlib level of the PNG preview (1: fastest; 1080p RGB in ~0.1 s, ~20 % larger than level 6).
 CLI_PNG_ZLIB_LEVEL = 1
+
+#: Bytes of input per thread of the PNG preview's parallel deflate (pieces end in a sync flush,
+#: about 5 bytes each; 1 MiB pieces cost < 0.1 % in size).
+CLI_DEFLATE_BLOCK = 1 << 20
 
 #: Bytes read from an existing PNG to find the preview mark (signature, IHDR and tEXt come first).
 CLI_PREVIEW_SNIFF_BYTES = 256

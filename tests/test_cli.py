@@ -54,7 +54,9 @@ def test_render_writes_exr_and_png(tiny_scene, tmp_path, capsys):
     png = mi.Bitmap(str(out.with_suffix(".png")))
     assert tuple(png.size()) == (24, 16) and png.component_format() == mi.Struct.Type.UInt8
     captured = capsys.readouterr()
-    assert "2/2 spp" in captured.err and "Rendered" in captured.out and " s -> " in captured.out
+    assert "pass 2/2 (100.0%)" in captured.err and "Rendered" in captured.out and " s -> " in captured.out
+    # it says which files it writes, before rendering and after
+    assert str(out) in captured.err and str(out.with_suffix(".png")) in captured.out
 
 
 def test_defines_and_scene_sampler_count(tiny_scene, tmp_path):
@@ -73,6 +75,47 @@ def test_plan_passes_split_spp_exactly():
     assert all(p >= 1 for p in cli.plan_passes(5, 10**7))
     # Each pass stays within the lane budget when possible.
     assert max(cli.plan_passes(64, 10**6)) * 10**6 <= 2 * cli.settings.CLI_MAX_LANES_PER_PASS
+
+
+@pytest.mark.parametrize("width, height, spp", [(4096, 4096, 64), (1920, 1080, 1), (3000, 7, 5), (1449, 1449, 3)])
+def test_plan_tiles_bounds_every_pass_and_covers_each_pixel_once(width, height, spp):
+    """Issue 13: at 4096^2, 64 spp every pass traced 16.7 M rays although the bound is 2^21. Now
+    every pass of every crop window traces at most the bound, the windows' interiors cover each
+    pixel exactly once, and each window gets all spp."""
+    border = 2
+    tiles = cli.plan_tiles(width, height, spp, border)
+    bound = cli.settings.CLI_MAX_LANES_PER_PASS
+    cover = np.zeros((height, width), dtype=np.int32)
+    for window, passes in tiles:
+        assert sum(passes) == spp
+        assert max(passes) * window[2] * window[3] <= bound
+        x, y, w, h = cli.tile_interior(window, width, height, border, len(tiles) == 1)
+        assert window[0] <= x and x + w <= window[0] + window[2] and window[1] <= y and y + h <= window[1] + window[3]
+        cover[y:y + h, x:x + w] += 1
+    assert np.all(cover == 1)
+    assert (len(tiles) == 1) == (width * height <= bound)
+
+
+def test_tiled_render_equals_the_full_frame(tiny_scene, tmp_path, monkeypatch):
+    """With a lane bound of 300 the 24x16 frame is rendered in 4 crop windows grown by the filter
+    radius (2 px). Each kept pixel gets the samples a full-frame render gives it: the environment
+    is exactly 1 in both (a pixel missed by the windows would be garbage), and the small sphere's
+    pixels agree within the 4-spp noise (mean |diff| over the image ~0.01 measured, 0.03 asserted)."""
+    args = ["--spp", "4", "--res", "24x16", "-D", "radius2=0.1", "-q"]
+    full, tiled = tmp_path / "full.exr", tmp_path / "tiled.exr"
+    assert cli.main(["render", str(tiny_scene), "-o", str(full)] + args) == 0
+    monkeypatch.setattr(cli.settings, "CLI_MAX_LANES_PER_PASS", 300)
+    assert len(cli.plan_tiles(24, 16, 4, 2)) == 4
+    assert cli.main(["render", str(tiny_scene), "-o", str(tiled)] + args) == 0
+    _, a = read_exr(full)
+    _, b = read_exr(tiled)
+    assert np.all(np.isfinite(b)) and b.shape == a.shape
+    # the sphere (radius 0.32 at distance 4) spans ~2.4 px around the centre, the filter 2 px more
+    y, x = np.mgrid[0:16, 0:24]
+    background = np.hypot(x + 0.5 - 12, y + 0.5 - 8) > 6
+    np.testing.assert_allclose(a[background], 1.0, atol=1e-4)
+    np.testing.assert_allclose(b[background], 1.0, atol=1e-4)
+    assert np.mean(np.abs(a - b)) < 0.03, np.mean(np.abs(a - b))
 
 
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.xml")))
@@ -103,7 +146,14 @@ def test_shipped_scenes_default_to_the_isolator_and_take_paper_methods_by_spec(s
     (["-D", "radius2"], ["-D", "key=value"]),
     (["--variant", "no_such_variant"], ["--variant", "llvm_ad_rgb"]),
     (["--spp", "0"], ["--spp"]),
+    (["--spp", "99999999999"], ["--spp", "16777216"]),
     (["-o", "out.png"], [".exr"]),
+    (["--res", "70000x10"], ["--res", "65536"]),
+    (["--seed", "-1"], ["--seed", "4294967295"]),
+    (["--seed", "99999999999"], ["--seed", "4294967295"]),
+    (["--variant", "scalar_rgb"], ["--variant", "unsupported", "llvm_ad_rgb"]),
+    (["--preview", "p.jpg"], ["--preview", ".png"]),
+    (["-D", "x" * 5000], ["-D", "5000 characters"]),
 ])
 def test_bad_arguments_exit_with_a_clear_message(args, words, tiny_scene, capsys):
     with pytest.raises(SystemExit) as info:
@@ -112,6 +162,7 @@ def test_bad_arguments_exit_with_a_clear_message(args, words, tiny_scene, capsys
     err = capsys.readouterr().err
     for word in words:
         assert word in err
+    assert len(err) < 2000  # a short excerpt of bad input, not all of it
 
 
 def test_missing_scene_file(tmp_path, capsys):
