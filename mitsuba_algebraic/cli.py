@@ -367,7 +367,10 @@ def render_passes(scene, spp, seed=0, progress=None):
                 _set_window(sensor, (origin[0] + window[0], origin[1] + window[1], window[2], window[3]))
             total = None
             for count in passes:
-                part = mi.render(scene, spp=count, seed=seed + run) * count
+                # mi.render's own result holds the colour (and alpha) channels only; the film's
+                # develop() has every channel, AOVs included (the unused result is never evaluated)
+                mi.render(scene, spp=count, seed=seed + run)
+                part = film.develop() * count
                 total = part if total is None else total + part
                 dr.eval(total)
                 dr.sync_thread()  # honest timing: the LLVM backend launches asynchronously

@@ -118,6 +118,49 @@ def test_tiled_render_equals_the_full_frame(tiny_scene, tmp_path, monkeypatch):
     assert np.mean(np.abs(a - b)) < 0.03, np.mean(np.abs(a - b))
 
 
+def test_preview_pixels_match_mitsubas_srgb_conversion(variant, monkeypatch):
+    """The preview's sRGB curve, clamping and rounding against Mitsuba's own Bitmap.convert (the
+    former preview path): at most 1 step of 255 apart (rounding), on values spanning [-0.5, 2];
+    blocks of 96 values exercise the blocked conversion."""
+    monkeypatch.setattr(cli.settings, "CLI_PREVIEW_BLOCK", 96)
+    rng = np.random.default_rng(2)
+    image = rng.uniform(-0.5, 2.0, size=(21, 13, 4)).astype(np.float32)
+    ours = cli.preview_pixels(image)
+    theirs = np.array(mi.Bitmap(np.ascontiguousarray(image[..., :3]), mi.Bitmap.PixelFormat.RGB).convert(
+        mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, srgb_gamma=True))
+    assert ours.shape == (21, 13, 3) and ours.dtype == np.uint8
+    assert np.max(np.abs(ours.astype(int) - theirs)) <= 1
+    assert cli.preview_pixels(image[..., :1]).shape == (21, 13)
+
+
+AOV_SCENE = """<scene version="3.0.0">
+    <integrator type="aov"><string name="aovs" value="dd.y:depth,nn:sh_normal"/></integrator>
+    <sensor type="perspective">
+        <transform name="to_world"><lookat origin="0, 0, 4" target="0, 0, 0" up="0, 1, 0"/></transform>
+        <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="6"/>
+            <string name="pixel_format" value="rgba"/></film>
+    </sensor>
+    <shape type="sphere"/>
+</scene>
+"""
+
+
+def test_exr_channel_names_are_mitsubas(tmp_path, variant):
+    """An AOV render: the EXR's channels carry the names Mitsuba gives the developed bitmap of the
+    same film (reference: ``film.bitmap()`` after a full-size render), found without developing it."""
+    path = tmp_path / "aov.xml"
+    path.write_text(AOV_SCENE)
+    out = tmp_path / "aov.exr"
+    assert cli.main(["render", str(path), "-o", str(out), "-q", "--spp", "1"]) == 0
+    scene = mi.load_file(str(path))
+    mi.render(scene, spp=1)
+    bitmap = scene.sensors()[0].film().bitmap()
+    expected = [bitmap.struct_()[i].name for i in range(bitmap.channel_count())]
+    written, _ = read_exr(out)
+    names = [written.struct_()[i].name for i in range(written.channel_count())]
+    assert len(expected) == 8 and sorted(names) == sorted(expected)
+
+
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.xml")))
 def test_shipped_scenes_render(scene, tmp_path, variant):
     out = tmp_path / "scene.exr"
