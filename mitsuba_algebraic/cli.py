@@ -31,12 +31,12 @@ import sys
 import tempfile
 import time
 
-from . import compare
-from . import imagefiles
-from . import settings
+from . import compare, imagefiles, settings
 
 #: When this module was imported (the ``setup`` stage of ``--timings`` starts here).
 _IMPORTED = time.perf_counter()
+
+
 # ---------------------------------------------------------------------- argument types
 def excerpt(text, limit=None):
     """``text`` quoted for an error message, cut to ``settings.CLI_ERROR_EXCERPT`` characters."""

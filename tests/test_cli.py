@@ -219,3 +219,55 @@ def test_unloadable_scene_reports_the_error(tmp_path, capsys, variant):
     path.write_text('<scene version="3.0.0"><shape type="algebraic"><string name="basis" value="x"/></shape></scene>')
     assert cli.main(["render", str(path), "-o", str(tmp_path / "bad.exr")]) == 1
     assert "cannot load" in capsys.readouterr().err
+
+
+def test_the_scene_file_is_never_an_output(tmp_path, variant, capsys):
+    """A scene named scene.exr rendered to -o scene.exr would have been overwritten."""
+    path = tmp_path / "scene.exr"
+    path.write_text(TINY_SCENE)
+    assert cli.main(["render", str(path), "-o", str(path)]) == 2
+    assert "scene file" in capsys.readouterr().err and path.read_text() == TINY_SCENE
+
+
+def test_outputs_that_cannot_be_written_are_refused_before_loading(tiny_scene, tmp_path, capsys):
+    (tmp_path / "dir.exr").mkdir()
+    assert cli.main(["render", str(tiny_scene), "-o", str(tmp_path / "dir.exr")]) == 2
+    assert "is a directory" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert cli.main(["render", str(tiny_scene), "-o", str(tmp_path / "file" / "out.exr")]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
+
+def test_the_preview_never_replaces_an_unrelated_png(tiny_scene, tmp_path, monkeypatch, capsys):
+    """``-o notes.exr`` used to overwrite an unrelated notes.png silently. Now: refused with
+    nothing written; a render replaces a preview it wrote itself; --force replaces anything;
+    --no-preview writes the EXR only."""
+    monkeypatch.chdir(tmp_path)
+    notes = tmp_path / "notes.png"
+    notes.write_bytes(b"my notes")
+    args = ["render", str(tiny_scene), "-o", "notes.exr", "--res", "8x6", "--spp", "1", "-q"]
+    assert cli.main(args) == 2
+    assert "--force" in capsys.readouterr().err
+    assert notes.read_bytes() == b"my notes" and not (tmp_path / "notes.exr").exists()
+    assert cli.main(args + ["--no-preview"]) == 0
+    assert (tmp_path / "notes.exr").exists() and notes.read_bytes() == b"my notes"
+    assert cli.main(args + ["--preview", "mine.png"]) == 0
+    assert cli.main(args + ["--preview", "mine.png"]) == 0  # its own preview: replaced
+    assert "mine.png" in capsys.readouterr().out
+    assert cli.main(args + ["--force"]) == 0
+    assert notes.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_compare_output_folder_is_checked_before_loading(tiny_scene, tmp_path, capsys):
+    """``compare -o`` naming an existing file used to fail after the whole comparison."""
+    taken = tmp_path / "taken"
+    taken.write_text("a file")
+    assert cli.main(["compare", str(tiny_scene), "--methods", "isolate", "-o", str(taken), "--reps", "0"]) == 2
+    assert "not a directory" in capsys.readouterr().err and taken.read_text() == "a file"
+
+
+def test_memory_that_is_not_there_is_reported(tiny_scene, monkeypatch, capsys):
+    monkeypatch.setattr(cli, "available_memory", lambda: 1 << 30)
+    assert cli.main(["render", str(tiny_scene), "--res", "20000x20000", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "--res 20000x20000" in err and "1.00 GiB is available" in err

@@ -85,7 +85,7 @@ def test_peak_rss_sees_a_known_allocation():
 def test_chunked_sampling_equals_direct_evaluation(monkeypatch):
     s = presets.get("torus")
     monkeypatch.setattr(settings, "MESH_PEER_CHUNK", 100)  # 17x17 slabs -> one x-slice per batch
-    values, spacing, origin = mesh_peer.sample_grid(s, 17)
+    values, _, origin = mesh_peer.sample_grid(s, 17)
     lo, hi = s.bbox
     axes = [np.linspace(lo[a], hi[a], 17) for a in range(3)]
     x, y, z = np.meshgrid(*axes, indexing="ij")
