@@ -592,9 +592,20 @@ def build_parser():
 
 
 def main(argv=None):
-    """Console entry point ``mitsuba-algebraic``; returns the exit status."""
+    """Console entry point ``mitsuba-algebraic``; returns the exit status.
+
+    Run as the command (``argv`` None), the process ends right after the command with
+    ``os._exit`` once stdout and stderr are flushed: the interpreter's teardown of Dr.Jit and LLVM
+    costs ~0.2 s and saves nothing (the outputs are closed, Dr.Jit writes its kernel cache when
+    it compiles). Called with an ``argv`` list (scripts, tests) it returns normally.
+    """
     args = build_parser().parse_args(argv)
-    return args.run(args)
+    status = args.run(args)
+    if argv is None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 if __name__ == "__main__":

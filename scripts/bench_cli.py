@@ -4,7 +4,10 @@
 Each timed run is one fresh process, measured from spawn to exit (interpreter start, imports,
 variant set-up, scene load, render, EXR + PNG write), all cases in the SAME run, round-robin
 (every round runs each case once, so load from other jobs on a shared machine hits all alike);
-reported are the median and best wall time per case and the ratios of the medians. Cases:
+reported are the median and best wall time and the median CPU time (user + system, less
+sensitive to other jobs) per case, the ratios of the median wall times, and, in-process, the
+write stage of the old CLI (Mitsuba's Bitmap: PIZ EXR, PNG level 5) against the new one on the
+rendered frame. Cases:
 
 ``cli``
     ``mitsuba-algebraic render scenes/figure1.xml --res 1920x1080 --spp 1 -D method=isolate``
@@ -28,9 +31,11 @@ Usage::
     python3 scripts/bench_cli.py --baseline /path/to/other/checkout   # also time that checkout's CLI
 """
 import argparse
+import json
 import os
 import pathlib
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -82,14 +87,49 @@ def cli_command(python, scene, out):
     return [python, "-m", "mitsuba_algebraic.cli", "render", str(scene), "-o", str(out)] + CLI_ARGS
 
 
+def _children_cpu():
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run_case(command, env):
-    """Wall seconds of one process and its stderr (``--timings`` line for the CLI)."""
+    """Wall seconds and CPU seconds (user + system) of one process, and its stderr (the CLI's
+    ``--timings`` line)."""
+    cpu = _children_cpu()
     start = time.perf_counter()
     done = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600, check=False)
     seconds = time.perf_counter() - start
     if done.returncode != 0:
         sys.exit(f"bench_cli: {' '.join(command)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
-    return seconds, done.stderr
+    return seconds, _children_cpu() - cpu, done.stderr
+
+
+def write_stage(exr, rounds):
+    """In-process seconds (median) of writing the rendered frame the old way (Mitsuba's Bitmap:
+    PIZ-compressed EXR, then sRGB conversion and PNG at zlib level 5, as the CLI did before) and
+    the new way (:mod:`mitsuba_algebraic.imagefiles`), alternating."""
+    import mitsuba as mi
+    import numpy as np
+    mi.set_variant("llvm_ad_rgb")
+    from mitsuba_algebraic import cli, imagefiles
+    image = np.ascontiguousarray(np.array(mi.Bitmap(str(exr)), dtype=np.float32))
+    out = exr.parent
+    times = {"old exr": [], "old png": [], "new exr": [], "new png": []}
+    for _ in range(rounds):
+        start = time.perf_counter()
+        mi.Bitmap(image, mi.Bitmap.PixelFormat.RGB).write(str(out / "old.exr"))
+        times["old exr"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        rgb = mi.Bitmap(image, mi.Bitmap.PixelFormat.RGB)
+        rgb.convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, srgb_gamma=True).write(str(out / "old.png"))
+        times["old png"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        imagefiles.write_exr(out / "new.exr", image, ["R", "G", "B"])
+        times["new exr"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        imagefiles.write_png(out / "new.png", cli.preview_pixels(image))
+        times["new png"].append(time.perf_counter() - start)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def parse_timings(stderr):
@@ -103,9 +143,13 @@ def main():
     parser.add_argument("--out", type=pathlib.Path, default=None, help="also write the report to this file")
     parser.add_argument("--baseline", type=pathlib.Path, default=None,
                         help="another checkout of this repository whose CLI is timed as case 'baseline'")
+    parser.add_argument("--write-stage", type=pathlib.Path, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.rounds < 1:
         parser.error("--rounds must be >= 1")
+    if args.write_stage is not None:
+        print(json.dumps(write_stage(args.write_stage, args.rounds)))
+        return
     surf = find_surf()
     python = sys.executable
     with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
@@ -125,25 +169,34 @@ def main():
             script.write_text(surf_script(view, tmp / f"{name}.ppm"))
             cases[name] = ([surf, "-q", str(script)], dict(os.environ))
         walls = {name: [] for name in cases}
+        cpus = {name: [] for name in cases}
         stages = {name: [] for name in cases}
         for round_index in range(args.rounds + 1):  # round 0: warm-up (kernel cache, page cache)
             for name, (command, case_env) in cases.items():
-                seconds, stderr = run_case(command, case_env)
+                seconds, cpu, stderr = run_case(command, case_env)
                 if round_index:
                     walls[name].append(seconds)
+                    cpus[name].append(cpu)
                     stages[name].append(parse_timings(stderr))
+        # in a child with this checkout's package first on the path, like the CLI cases
+        child = subprocess.run([python, __file__, "--write-stage", str(tmp / "cli.exr"), "--rounds", str(args.rounds)],
+                               env=env, capture_output=True, text=True, timeout=600, check=True)
+        writes = json.loads(child.stdout)
     load = os.getloadavg()
     title = (f"bench_cli: whole-process wall time, {WIDTH}x{HEIGHT}, Barth sextic, {args.rounds} rounds "
              f"(round-robin, after a warm-up round), {os.cpu_count()} CPUs, load average at the end {load[0]:.2f}")
-    lines = [title, "", f"{'case':14s} {'median s':>9s} {'best s':>8s}   stage medians (CLI --timings)"]
+    lines = [title, "", f"{'case':14s} {'median s':>9s} {'best s':>8s} {'cpu s':>7s}   stage medians (CLI --timings)"]
     for name in cases:
         med = statistics.median(walls[name])
+        cpu = statistics.median(cpus[name])
         keys = list(stages[name][0]) if stages[name] and stages[name][0] else []
         detail = ", ".join(f"{k} {statistics.median(s[k] for s in stages[name]):.3f}" for k in keys)
         if keys:
             other = med - sum(statistics.median(s[k] for s in stages[name]) for k in keys)
             detail += f", interpreter+imports {other:.3f}"
-        lines.append(f"{name:14s} {med:9.3f} {min(walls[name]):8.3f}   {detail}")
+        lines.append(f"{name:14s} {med:9.3f} {min(walls[name]):8.3f} {cpu:7.2f}   {detail}")
+    lines.append("")
+    lines.append("writing the cli frame in-process (median s): " + ", ".join(f"{k} {v:.3f}" for k, v in writes.items()))
     lines.append("")
     for ours in [n for n in cases if n.startswith(("cli", "baseline"))]:
         for theirs in SURF_VIEWS:
