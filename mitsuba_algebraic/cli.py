@@ -47,6 +47,14 @@ def excerpt(text, limit=None):
     return f"{text[:limit]!r}... ({len(text)} characters)"
 
 
+def shorten(message, limit=None):
+    """An error message (e.g. Mitsuba's, which may quote a whole bad input) cut to
+    ``settings.CLI_ERROR_MESSAGE`` characters."""
+    limit = settings.CLI_ERROR_MESSAGE if limit is None else limit
+    message = str(message)
+    return message if len(message) <= limit else f"{message[:limit]}... [{len(message) - limit} more characters]"
+
+
 def parse_resolution(text):
     """``"WxH"`` -> ``(W, H)``: positive ints up to ``settings.CLI_MAX_SIDE`` (``ArgumentTypeError`` otherwise)."""
     parts = text.lower().split("x")
@@ -485,7 +493,7 @@ def use_variant(variant, command):
         mi.set_variant(variant)
     except (ImportError, AttributeError, RuntimeError) as error:
         print(f"mitsuba-algebraic {command}: error: variant {variant!r} is not usable here: "
-              f"{excerpt(error, 300)}", file=sys.stderr)
+              f"{shorten(error)}", file=sys.stderr)
         return False
     import mitsuba_algebraic
     mitsuba_algebraic.register()
@@ -536,7 +544,7 @@ def run_render(args):
     try:
         scene = mi.load_file(str(args.scene), **dict(args.defines))
     except (RuntimeError, ValueError, TypeError) as error:
-        return _fail(f"cannot load {args.scene}: {excerpt(error, 500)}")
+        return _fail(f"cannot load {args.scene}: {shorten(error)}")
     timings["load"] = time.perf_counter() - start
     if not scene.sensors():
         return _fail(f"{args.scene} has no sensor")

@@ -637,7 +637,7 @@ def run_command(args):
                                     defines=args.defines, resolution=args.res, reps=args.reps,
                                     progress=None if args.quiet else say)
     except (RuntimeError, ValueError, TypeError) as error:
-        print(f"mitsuba-algebraic compare: error: {args.scene}: {error}", file=sys.stderr)
+        print(f"mitsuba-algebraic compare: error: {args.scene}: {cli.shorten(error)}", file=sys.stderr)
         return 1
     for row in result.rows:
         line = (f"{row['method']}: SSIM {row['ssim']:.5f}, depth RMSE {row['depth_rmse']:.2e}, false miss "

@@ -162,6 +162,9 @@ CLI_PREVIEW_SNIFF_BYTES = 256
 #: Longest excerpt of a user's input quoted in an error message (characters).
 CLI_ERROR_EXCERPT = 60
 
+#: Longest error message (e.g. Mitsuba's loader error, which may repeat a bad input) the CLI prints.
+CLI_ERROR_MESSAGE = 600
+
 # --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
 
 #: Deepest de Casteljau midpoint-subdivision level per fitted segment (dyadic intervals of width
