@@ -27,6 +27,7 @@ PREVIEW_MARK = b"mitsuba-algebraic preview"
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _EXR_FLOAT = 2  # OpenEXR pixel type FLOAT (32 bit)
+_EXR_LONG_NAMES = 0x400  # version flag: attribute or channel names longer than 31 bytes
 
 
 def _attribute(name, kind, payload):
@@ -36,7 +37,8 @@ def _attribute(name, kind, payload):
 def _exr_header(width, height, names):
     chlist = b"".join(n.encode() + b"\0" + struct.pack("<iB3xii", _EXR_FLOAT, 0, 1, 1) for n in names) + b"\0"
     window = struct.pack("<iiii", 0, 0, width - 1, height - 1)
-    return (struct.pack("<ii", 20000630, 2)  # magic number, version 2, single-part scanline
+    version = 2 | (_EXR_LONG_NAMES if max(len(n.encode()) for n in names) > 31 else 0)
+    return (struct.pack("<ii", 20000630, version)  # magic number, version 2, single-part scanline
             + _attribute("channels", "chlist", chlist)
             + _attribute("compression", "compression", b"\0")  # NO_COMPRESSION
             + _attribute("dataWindow", "box2i", window)
