@@ -24,8 +24,8 @@ def test_exr_round_trip_through_openexr_is_bit_exact(tmp_path, variant):
 
 def test_exr_multichannel_names_are_kept_by_name(tmp_path, variant, monkeypatch):
     """OpenEXR stores channels sorted by name; the reader must map each back by its name (the
-    values of 'z.T' stay 'z.T' although it is written first). A name over 31 bytes needs the
-    long-names flag. Blocks of 4 rows exercise the chunked writer."""
+    values of 'z.T' stay 'z.T' although it is written first). A name over 31 bytes is written with
+    the long-names flag the file layout asks for. Blocks of 4 rows exercise the chunked writer."""
     monkeypatch.setattr(settings, "CLI_EXR_ROWS_PER_WRITE", 4)
     names = ["R", "G", "B", "z.T", "nn.X", "nn.Y", "a_very_long_arbitrary_output_variable.Z"]  # > 31 bytes
     image = np.stack([np.full((9, 5), float(i), dtype=np.float32) for i in range(len(names))], axis=2)
