@@ -196,6 +196,10 @@ def main():
             detail += f", interpreter+imports {other:.3f}"
         lines.append(f"{name:14s} {med:9.3f} {min(walls[name]):8.3f} {cpu:7.2f}   {detail}")
     lines.append("")
+    lines.append("every round (wall s / cpu s), in run order:")
+    for name in cases:
+        lines.append(f"  {name:14s} " + "  ".join(f"{w:.2f}/{c:.2f}" for w, c in zip(walls[name], cpus[name])))
+    lines.append("")
     lines.append("writing the cli frame in-process (median s): " + ", ".join(f"{k} {v:.3f}" for k, v in writes.items()))
     lines.append("")
     for ours in [n for n in cases if n.startswith(("cli", "baseline"))]:
