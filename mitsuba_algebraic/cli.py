@@ -10,7 +10,8 @@ Commands:
     before the scene is loaded or rendered: the resolution, spp and seed ranges, the variant (JIT
     variants only), that the outputs can be written, are not the scene file, and that the preview
     does not replace a PNG this command did not write (``--force`` allows it), and that the image
-    and one pass fit in the available memory. Ctrl-C stops a render at once (nothing is written).
+    and one pass fit in the available memory. Ctrl-C outside Mitsuba's render call ends the process
+    at once (nothing is written); during a pass Mitsuba 3.9.1's own handlers swallow it.
 
 ``compare SCENE.xml --methods SPEC... [--reference] [--res WxH] [-D key=value]... [-o OUTDIR]``
     Compares intersection methods on the scene's primary rays against the float64 reference
@@ -377,7 +378,11 @@ def render_passes(scene, spp, seed=0, progress=None):
             for count in passes:
                 # mi.render's own result holds the colour (and alpha) channels only; the film's
                 # develop() has every channel, AOVs included (the unused result is never evaluated)
+                # Mitsuba's render installs its own SIGINT handlers and leaves one installed:
+                # re-arm the default action before every pass (see run_render)
+                signal.signal(signal.SIGINT, signal.SIG_DFL)
                 mi.render(scene, spp=count, seed=seed + run)
+                # develop() has every channel, AOVs included (mi.render's result drops them)
                 part = film.develop() * count
                 total = part if total is None else total + part
                 dr.eval(total)
@@ -559,9 +564,10 @@ def run_render(args):
     files = [str(p) for p in (args.output, args.preview) if p is not None]
     if not args.quiet:
         print(f"Rendering {args.scene} ({width}x{height}, {spp} spp, {args.variant}) -> {', '.join(files)}; "
-              "Ctrl-C stops it", file=sys.stderr)
-    # Ctrl-C: the default action ends the process at once, also inside a running kernel (a
-    # Python handler would only run after it); nothing has been written yet.
+              "Ctrl-C between passes stops it", file=sys.stderr)
+    # Ctrl-C: the default action ends the process at once (nothing has been written yet).
+    # Known limit: inside mi.render, Mitsuba 3.9.1's own nested SIGINT handlers take over, log
+    # "Received interrupt signal" and swallow it, so a press during a pass is lost.
     previous = signal.signal(signal.SIGINT, signal.SIG_DFL)
     try:
         image, seconds = render_passes(scene, spp, args.seed, None if args.quiet else _progress_printer(sys.stderr))
