@@ -2,7 +2,7 @@
 
 Commands:
 
-``render SCENE.xml [-o OUT.exr] [--preview OUT.png | --no-preview] [--force] [--spp N] [--variant V] [--res WxH] [-D key=value]... [--seed S]``
+``render SCENE.xml [-o OUT.exr] [--preview P.png | --no-preview] [--force] [--spp N] [--res WxH] ...``
     Renders a Mitsuba XML scene (algebraic shapes included) to a float32 OpenEXR image (all film
     channels, uncompressed) plus an sRGB PNG preview, in passes of at most
     ``settings.CLI_MAX_LANES_PER_PASS`` rays (the image is split into crop windows when its pixels

@@ -159,7 +159,8 @@ def build_mesh(surface, resolution, bbox=None):
         values, spacing, origin = sample_grid(surface, resolution, bbox)
         t1 = time.perf_counter()
         if not (values.min() < 0.0 < values.max()):
-            raise ValueError(f"mesh_peer: f has no sign change on the {resolution}³ grid of {surface.name or 'surface'}")
+            name = surface.name or "surface"
+            raise ValueError(f"mesh_peer: f has no sign change on the {resolution}³ grid of {name}")
         verts, faces, _, _ = marching_cubes(values, level=0.0, spacing=spacing, allow_degenerate=False)
         del values
         verts = (verts + origin).astype(np.float32)

@@ -61,7 +61,10 @@ def find_surf():
     """Path of surf's executable (Debian installs it as ``surf-alggeo``), or exit with how to get it."""
     for name in ("surf-alggeo", "surf"):
         path = shutil.which(name)
-        if path and "surf" in subprocess.run([path, "--help"], capture_output=True, text=True, timeout=30, check=False).stdout:
+        if not path:
+            continue
+        done = subprocess.run([path, "--help"], capture_output=True, text=True, timeout=30, check=False)
+        if "surf" in done.stdout:
             return path
     sys.exit("bench_cli: surf (the algebraic-surface renderer) is not on PATH; install it with\n"
              "    sudo apt-get install surf-alggeo    (Debian/Ubuntu; the command is surf-alggeo)")
