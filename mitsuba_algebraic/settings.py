@@ -115,7 +115,7 @@ BOUNDS_MAX_CELLS = 1 << 11
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
 SEGMENT_MERGE_FRACTION = 1e-3
 
-# --- cli.py (SHAPE) -----------------------------------------------------------------------
+# --- cli.py, imagefiles.py (CLI) ----------------------------------------------------------
 
 #: Variant of ``mitsuba-algebraic render`` unless ``--variant`` is given.
 CLI_DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -125,6 +125,45 @@ CLI_MAX_LANES_PER_PASS = 1 << 21
 
 #: The CLI renders in about this many passes (fewer if spp is smaller) to show progress.
 CLI_PROGRESS_PASSES = 8
+
+#: Largest film side the CLI accepts (pixels). Larger images are rendered in crop windows (so no
+#: film storage exceeds Dr.Jit's 32-bit sizes); what bounds them is memory, checked up front.
+CLI_MAX_SIDE = 1 << 16
+
+#: Most samples per pixel the CLI accepts (Mitsuba's sample counts are 32-bit).
+CLI_MAX_SPP = 1 << 24
+
+#: Bytes of memory one traced lane (ray) of a pass may need, for the CLI's up-front memory check.
+#: Measured: the CLI's peak RSS on ``scenes/figure1.xml`` (isolator, max_depth 2, 1 spp,
+#: llvm_ad_rgb) grew by 107 MB from 64x64 to 1448x1448 (2^21 lanes), 58 MB of which are the image
+#: and the film storage: ~25 B per lane. 256 B leaves room for integrators that keep more state
+#: per lane (evaluated loops, AD).
+CLI_BYTES_PER_LANE = 256
+
+#: Float values per block of the preview's sRGB conversion (bounds its temporaries).
+CLI_PREVIEW_BLOCK = 1 << 22
+
+#: Fraction of the available memory (MemAvailable, or the address-space limit) a render may plan to use.
+CLI_MEMORY_FRACTION = 0.8
+
+#: Scanlines per write of the uncompressed EXR writer (bounds its temporary buffer).
+CLI_EXR_ROWS_PER_WRITE = 64
+
+#: zlib level of the PNG preview (1: fastest; 1080p RGB in ~0.1 s, ~20 % larger than level 6).
+CLI_PNG_ZLIB_LEVEL = 1
+
+#: Bytes of input per thread of the PNG preview's parallel deflate (pieces end in a sync flush,
+#: about 5 bytes each; 1 MiB pieces cost < 0.1 % in size).
+CLI_DEFLATE_BLOCK = 1 << 20
+
+#: Bytes read from an existing PNG to find the preview mark (signature, IHDR and tEXt come first).
+CLI_PREVIEW_SNIFF_BYTES = 256
+
+#: Longest excerpt of a user's input quoted in an error message (characters).
+CLI_ERROR_EXCERPT = 60
+
+#: Longest error message (e.g. Mitsuba's loader error, which may repeat a bad input) the CLI prints.
+CLI_ERROR_MESSAGE = 600
 
 # --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
 
@@ -193,6 +232,10 @@ ISOLATE_ERROR_BOUND = "relative"
 #: Grid points of f evaluated per numpy batch when sampling the marching-cubes grid (bounds the
 #: float64 temporaries to ~100 MB whatever the resolution; a 512^3 grid is sampled in slabs).
 MESH_PEER_CHUNK = 1 << 21
+
+#: A mesh-peer vertex whose |grad f| is below this fraction of the largest |grad f| on the mesh
+#: (a singular point) takes the mean of its faces' normals instead of the gradient direction.
+MESH_PEER_MIN_GRADIENT = 1e-9
 
 #: Seconds between RSS samples while a mesh is built (peak-memory estimate).
 MESH_PEER_RSS_POLL = 0.01
