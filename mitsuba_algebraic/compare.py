@@ -41,16 +41,15 @@ the same grammar), so newly registered bases, schemes and root finders are accep
 """
 import csv
 import dataclasses
+import functools
 import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-from . import intersect
+from . import intersect, rays, reference, settings, timing
 from . import methods as method_options  # compare() has an argument named methods
-from . import reference
-from . import settings
 
 #: Files :func:`run` writes into its output folder: the figure and the CSV.
 OUTPUT_FILES = ("compare.png", "compare.csv")
@@ -137,8 +136,8 @@ def view_from_scene(scene, resolution=None):
         m = np.array(s.to_world.matrix, dtype=np.float64).reshape(4, 4)
         inv = np.linalg.inv(m)
         # round to float32 once: engine and reference see bit-identical rays
-        o_obj = (o @ inv[:3, :3].T + inv[:3, 3]).astype(np.float32).astype(np.float64)
-        d_obj = (d @ inv[:3, :3].T).astype(np.float32).astype(np.float64)
+        o_obj = rays.float32_rounded(o @ inv[:3, :3].T + inv[:3, 3])
+        d_obj = rays.float32_rounded(d @ inv[:3, :3].T)
         views.append(ShapeView(s.surface, s.bbox_min, s.bbox_max, s.clip_sphere, s.method, m, o_obj, d_obj))
     return View(reference.film_shape(sensor), o, d, views)
 
@@ -232,12 +231,9 @@ def _frame(view, method):
 def _prepare(view):
     """Upload the rays to Dr.Jit once (cached on the view), so frames time the intersection only."""
     import drjit as dr
-    import mitsuba as mi
     if view._dr_rays is None:
-        def vec(a, cls):
-            return cls(*(mi.Float(np.ascontiguousarray(a[:, i], dtype=np.float32)) for i in range(3)))
-        view._dr_rays = [(vec(s.o, mi.Point3f), vec(s.d, mi.Vector3f)) for s in view.shapes]
-        view._dr_dw = vec(view.d_world, mi.Vector3f)
+        view._dr_rays = [rays.to_rays(s.o, s.d) for s in view.shapes]
+        view._dr_dw = rays.to_vector(view.d_world)
         dr.eval(view._dr_rays, view._dr_dw)
         dr.sync_thread()
 
@@ -296,29 +292,39 @@ def time_frames(view, methods, reps, progress=None, budget_s=None):
     _check_reps(reps, 1)
     _prepare(view)
     say = progress or (lambda message: None)
-    out = []
-    for m in methods:
-        _, first, history = _run_frame(view, m)
-        out.append({"first_run_ms": first, "compile_ms": sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0)
-                                                             for h in history),
-                    "kernels_compiled": sum(1 for h in history
-                                                    if not (h.get("cache_hit") or h.get("cache_disk"))),
-                    "kernels_from_disk": sum(1 for h in history if h.get("cache_disk")),
-                    "walls": [], "kernels": []})
-    per_round = max(sum(o["first_run_ms"] - o["compile_ms"] for o in out), 0.0) / 1e3
-    if budget_s is not None and per_round * reps > budget_s:
-        reps = max(1, int(budget_s // per_round)) if per_round > 0 else reps
-        say(f"time budget {budget_s:.0f} s: reduced to {reps} timed rounds")
-    say(f"compiled {len(out)} frame kernels; {reps} timed rounds will take about {reps * per_round:.0f} s")
-    for r in range(reps):
-        for m, o in zip(methods, out):
-            _, wall, history = _run_frame(view, m)
-            o["walls"].append(wall)
-            o["kernels"].append(sum(h.get("execution_time", 0.0) for h in history))
-        say(f"round {r + 1}/{reps} done")
-    return [{"frame_ms": float(np.median(o["walls"])), "kernel_ms": float(np.median(o["kernels"])),
-             "kernel_ms_min": float(np.min(o.pop("kernels"))), "frame_ms_min": float(np.min(o.pop("walls"))),
-             **o, "reps": reps} for o in out]
+
+    def first_run(timed):
+        _, wall, history = timed.first
+        return {"first_run_ms": wall,
+                "compile_ms": sum(h.get("codegen_time", 0.0) + h.get("backend_time", 0.0) for h in history),
+                "kernels_compiled": sum(1 for h in history if not (h.get("cache_hit") or h.get("cache_disk"))),
+                "kernels_from_disk": sum(1 for h in history if h.get("cache_disk"))}
+
+    def plan(timings):
+        # Timed rounds that fit the budget, estimated from the compiling round less its compile time.
+        firsts = [first_run(t) for t in timings]
+        per_round = max(sum(f["first_run_ms"] - f["compile_ms"] for f in firsts), 0.0) / 1e3
+        rounds = reps
+        if budget_s is not None and per_round * reps > budget_s:
+            rounds = max(1, int(budget_s // per_round)) if per_round > 0 else reps
+            say(f"time budget {budget_s:.0f} s: reduced to {rounds} timed rounds")
+        say(f"compiled {len(timings)} frame kernels; {rounds} timed rounds will take about {rounds * per_round:.0f} s")
+        return rounds
+
+    def kept(out):
+        # _run_frame's own wall time (trace + launch + sync) and the kernels' execution time.
+        _, wall, history = out
+        return wall, sum(h.get("execution_time", 0.0) for h in history)
+
+    timings = timing.round_robin([functools.partial(_run_frame, view, m) for m in methods], reps, keep=kept,
+                                 plan=plan, progress=lambda done, rounds: say(f"round {done}/{rounds} done"))
+    rows = []
+    for timed in timings:
+        walls, kernels = zip(*timed.kept)
+        rows.append({"frame_ms": float(np.median(walls)), "kernel_ms": float(np.median(kernels)),
+                     "kernel_ms_min": float(np.min(kernels)), "frame_ms_min": float(np.min(walls)),
+                     **first_run(timed), "reps": len(walls)})
+    return rows
 
 
 def engine_image(view, method=None):
@@ -460,18 +466,18 @@ def compare(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, prog
     images = [engine_image(view, m) for m in parsed]
     direct_image = images[parsed.index(direct_method)] if direct else None
     rows = []
-    for m, image, timing in zip(parsed, images, timings):
+    for m, image, frame_timing in zip(parsed, images, timings):
         row = {"method": method_label(m), **_method_fields(m), "width": view.shape[1], "height": view.shape[0]}
         row.update(metrics(image, ref))
         if direct_image is not None:
             vs = metrics(image, direct_image)
             row.update(ssim_vs_direct=vs["ssim"], depth_rmse_vs_direct=vs["depth_rmse"],
                        disagreement_pct_vs_direct=vs["disagreement_pct"])
-        row.update(timing or {})
+        row.update(frame_timing or {})
         rows.append(row)
-        timing = f", {row['frame_ms']:.1f} ms/frame" if reps else ""
+        timing_text = f", {row['frame_ms']:.1f} ms/frame" if reps else ""
         say(f"{row['method']}: SSIM {row['ssim']:.4f}, depth RMSE {row['depth_rmse']:.2e}, "
-            f"disagreement {row['disagreement_pct']:.3f} %{timing}")
+            f"disagreement {row['disagreement_pct']:.3f} %{timing_text}")
     return Comparison(rows, ref, images, [method_label(m) for m in parsed], direct_image)
 
 
@@ -563,90 +569,3 @@ def run(scene_path, methods, outdir, direct=False, defines=(), resolution=None,
 
 
 # ---------------------------------------------------------------------- command line
-def _method_arg(text):
-    import argparse
-    try:
-        parse_method(text)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from error
-    return text
-
-
-def _reps_arg(text):
-    import argparse
-    if not text.isdigit():
-        raise argparse.ArgumentTypeError(f"invalid --reps {text!r}: expected an integer >= 0 (0: no timing)")
-    return int(text)
-
-
-def add_command(subparsers):
-    """Declare ``mitsuba-algebraic compare`` on ``subparsers`` (see :mod:`mitsuba_algebraic.cli`)."""
-    from . import cli
-    p = subparsers.add_parser(
-        "compare", help="compare intersection methods on a scene's view against the float64 reference",
-        description="Intersect the primary rays of a scene's first sensor with its algebraic shapes by each "
-                    "method, shade them identically and compare with the float64 reference: SSIM, depth error "
-                    "and hit/miss disagreement maps, timings. Writes OUTDIR/compare.png and OUTDIR/compare.csv. "
-                    "Method spec: HEAD[/SEGMENTS][/KEY=VALUE...], HEAD a basis in "
-                    f"{', '.join(method_options.basis_choices())} (the paper's march) or "
-                    f"{', '.join(method_options.root_finders())}, KEY in {', '.join(method_options.SPEC_KEYS)}; "
-                    "e.g. isolate, chebyshev/uniform, monomial/single, direct, bernstein/single/step=0.01.")
-    p.add_argument("scene", type=cli.existing_file, metavar="SCENE.xml", help="Mitsuba 3 XML scene file")
-    p.add_argument("--methods", nargs="+", type=_method_arg, required=True, metavar="SPEC",
-                   help="method specs to compare, e.g. chebyshev/uniform monomial/single direct")
-    p.add_argument("--reference", action="store_true",
-                   help="also compare every method with the direct march of f (the paper's baseline), "
-                        "besides the float64 reference")
-    p.add_argument("-o", "--output", type=Path, default=Path("compare"), metavar="OUTDIR",
-                   help="output folder, created if missing; compare.png and compare.csv in it are replaced "
-                        "(default: ./compare). Checked before anything is loaded")
-    p.add_argument("--res", type=cli.parse_resolution, default=None, metavar="WxH",
-                   help="film resolution override, e.g. 320x240 (default: the scene's film)")
-    p.add_argument("-D", dest="defines", type=cli.parse_define, action="append", default=[], metavar="key=value",
-                   help="set a scene parameter $key (repeatable)")
-    p.add_argument("--reps", type=_reps_arg, default=settings.COMPARE_TIMING_REPS, metavar="N",
-                   help=f"timed repetitions per method after a compiling run (default "
-                        f"{settings.COMPARE_TIMING_REPS}; 0: no timing)")
-    p.add_argument("--variant", type=cli.parse_variant, default=settings.CLI_DEFAULT_VARIANT, metavar="V",
-                   help=f"Mitsuba variant (default: {settings.CLI_DEFAULT_VARIANT})")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
-    p.set_defaults(run=run_command)
-    return p
-
-
-def run_command(args):
-    """Run ``mitsuba-algebraic compare`` (see :func:`add_command`); returns the exit status."""
-    import sys
-    from . import cli
-    # before loading or rendering: the folder, then the files in it (e.g. a directory named compare.csv)
-    problems = [cli.writable_problem(args.output, "folder")] + [cli.writable_problem(args.output / name)
-                                                                for name in OUTPUT_FILES]
-    problem = next((p for p in problems if p), None)
-    if problem is not None:
-        print(f"mitsuba-algebraic compare: error: -o {args.output}: {problem}", file=sys.stderr)
-        return 2
-    if not cli.use_variant(args.variant, "compare"):
-        return 2
-    start = time.perf_counter()
-
-    def say(message):
-        print(f"[compare {time.perf_counter() - start:6.1f} s] {message}", file=sys.stderr, flush=True)
-
-    try:
-        result, png, csv_path = run(args.scene, args.methods, args.output, direct=args.reference,
-                                    defines=args.defines, resolution=args.res, reps=args.reps,
-                                    progress=None if args.quiet else say)
-    except (RuntimeError, ValueError, TypeError) as error:
-        print(f"mitsuba-algebraic compare: error: {args.scene}: {cli.shorten(error)}", file=sys.stderr)
-        return 1
-    for row in result.rows:
-        line = (f"{row['method']}: SSIM {row['ssim']:.5f}, depth RMSE {row['depth_rmse']:.2e}, false miss "
-                f"{row['false_miss_pct']:.3f} %, false hit {row['false_hit_pct']:.3f} %")
-        if "ssim_vs_direct" in row:
-            line += f", SSIM vs direct {row['ssim_vs_direct']:.5f}"
-        if "kernel_ms" in row:
-            line += f", {row['kernel_ms']:.1f} ms kernel / {row['frame_ms']:.1f} ms frame"
-        print(line)
-    print(f"Compared {len(result.rows)} methods on {args.scene} ({result.reference['hit'].shape[1]}x"
-          f"{result.reference['hit'].shape[0]}) -> {png}, {csv_path}")
-    return 0

@@ -15,7 +15,6 @@ in the scene directly, with the instance's transform in its ``to_world``). Loadi
 shape or anything that is not a scene is not checked. Installed on import; idempotent.
 """
 import functools
-import sys
 
 import mitsuba as mi
 
@@ -25,13 +24,13 @@ from . import tracing
 VARIANT = mi.variant()
 
 _MARKER = "_mitsuba_algebraic_load_check"
-_SHAPE_MODULE = "mitsuba_algebraic.shape"
 _LOADERS = ("load_dict", "load_file", "load_string")
 
 
 def _live():
-    module = sys.modules.get(_SHAPE_MODULE)
-    return [] if module is None else list(getattr(module, "LIVE", ()))
+    from . import shape  # at call time: it needs a Mitsuba variant at import
+
+    return list(shape.LIVE)
 
 
 def check_scene(scene, created):

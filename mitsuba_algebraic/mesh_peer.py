@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import settings
+from . import rays, settings
 
 
 @dataclass(frozen=True)
@@ -266,7 +266,7 @@ def first_hit(scene, o, d, normals=False):
     import drjit as dr
     import mitsuba as mi
 
-    ray = mi.Ray3f(_vec(mi.Point3f, o), _vec(mi.Vector3f, d))
+    ray = mi.Ray3f(*rays.to_rays(o, d))
     if not normals:
         t, hit = trace(scene, ray)
         return np.array(t, dtype=np.float64), np.array(hit, dtype=bool)
@@ -293,9 +293,3 @@ def trace(scene, ray):
     dr.eval(t, hit)
     return t, hit
 
-
-def _vec(cls, a):
-    if isinstance(a, np.ndarray):
-        import mitsuba as mi
-        return cls(*(mi.Float(np.ascontiguousarray(a[:, i], dtype=np.float32)) for i in range(3)))
-    return a

@@ -21,7 +21,6 @@ with the caller's arguments unchanged (one Python-level check per call, none per
 so images and kernels are those of plain Mitsuba. Installed for the active variant on
 import (``mitsuba_algebraic.register()`` after ``mi.set_variant``); idempotent.
 """
-import sys
 
 import mitsuba as mi
 
@@ -29,13 +28,12 @@ from . import tracing
 
 VARIANT = mi.variant()
 
-_SHAPE_MODULE = "mitsuba_algebraic.shape"
-
 
 def _live_shapes():
     """Every live ``AlgebraicShape`` of the active variant (empty if none was created)."""
-    module = sys.modules.get(_SHAPE_MODULE)
-    return [] if module is None else list(getattr(module, "LIVE", ()))
+    from . import shape  # at call time: it needs a Mitsuba variant at import
+
+    return list(shape.LIVE)
 
 
 def _scene_shapes(scene):

@@ -11,7 +11,6 @@ The same functions back :mod:`mitsuba_algebraic.scene_api`, which installs them 
 ``mi.Scene``'s methods; here they call Mitsuba's native (C++) queries directly.
 """
 import functools
-import sys
 
 import drjit as dr
 import mitsuba as mi
@@ -20,8 +19,6 @@ import numpy as np
 from . import shape_groups
 
 VARIANT = mi.variant()
-
-_SHAPE_MODULE = "mitsuba_algebraic.shape"
 
 #: Attribute under which a patched method of ``mi.Scene`` (see
 #: :mod:`mitsuba_algebraic.scene_api`) keeps Mitsuba's original method.
@@ -46,13 +43,14 @@ def native(name):
 
 
 def _shape_class():
-    """The ``AlgebraicShape`` class of the currently loaded shape module (or None).
+    """The ``AlgebraicShape`` class of the shape module.
 
-    Looked up at call time: ``mitsuba_algebraic.register()`` reloads the module after a
-    variant change, which rebinds the class.
+    Imported and looked up at call time: the shape module needs a Mitsuba variant at import, and
+    ``mitsuba_algebraic.register()`` reloads it after a variant change, which rebinds the class.
     """
-    module = sys.modules.get(_SHAPE_MODULE)
-    return None if module is None else getattr(module, "AlgebraicShape", None)
+    from . import shape
+
+    return shape.AlgebraicShape
 
 
 class ShapeList(list):
@@ -100,8 +98,6 @@ def algebraic_shapes(scene):
         are none), with the attribute ``boxes``.
     """
     cls = _shape_class()
-    if cls is None:
-        return ShapeList([])
     return ShapeList([shape for shape in scene.shapes() if isinstance(shape, cls)])
 
 

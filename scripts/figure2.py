@@ -139,9 +139,9 @@ def main(argv=None):
     mi.set_variant(args.variant)
     import mitsuba_algebraic
     mitsuba_algebraic.register()
-    from mitsuba_algebraic import cli, compare, settings
+    from mitsuba_algebraic import arguments, compare, settings
 
-    res = (160, 160) if args.quick else cli.parse_resolution(args.res)
+    res = (160, 160) if args.quick else arguments.parse_resolution(args.res)
     step = settings.DEFAULT_STEP if args.step is None else args.step
     start = time.perf_counter()
     view = compare.load_view(args.scene, resolution=res)
@@ -170,7 +170,7 @@ def main(argv=None):
              f"{row['false_hit_pct']:.3f} |")
     halves = [float(h) for h in args.sweep.split(",") if h.strip()]
     if halves:
-        sweep_res = (100, 100) if args.quick else cli.parse_resolution(args.sweep_res)
+        sweep_res = (100, 100) if args.quick else arguments.parse_resolution(args.sweep_res)
         rows = sweep(compare, args.scene, sweep_res, halves, step, say)
         sweep_csv = args.out / "figure2_sweep.csv"
         with open(sweep_csv, "w", newline="") as fh:

@@ -163,9 +163,9 @@ def main(argv=None):
     mi.set_variant(args.variant)
     import mitsuba_algebraic
     mitsuba_algebraic.register()
-    from mitsuba_algebraic import cli, compare, settings
+    from mitsuba_algebraic import arguments, compare, settings
 
-    res, reps = ((480, 270), 2) if args.quick else (cli.parse_resolution(args.res), args.reps)
+    res, reps = ((480, 270), 2) if args.quick else (arguments.parse_resolution(args.res), args.reps)
     step = settings.DEFAULT_STEP if args.step is None else args.step
     start = time.perf_counter()
 

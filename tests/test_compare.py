@@ -14,7 +14,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import compare, methods, settings
+from mitsuba_algebraic import compare, compare_command, methods, settings
 
 SCENE = """<scene version="3.0.0">
     <default name="step" value="0.005"/>
@@ -229,7 +229,7 @@ def compare_cli(argv):
     """The ``compare`` subcommand on its own parser (as ``mitsuba-algebraic`` declares it)."""
     import argparse
     parser = argparse.ArgumentParser(prog="mitsuba-algebraic")
-    compare.add_command(parser.add_subparsers(dest="command", required=True))
+    compare_command.add_compare_command(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(argv)
     return args.run(args)
 
