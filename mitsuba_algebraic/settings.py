@@ -22,7 +22,7 @@ DEFAULT_SEGMENT_LENGTH = 1.0
 #: Default maximum number of segments per ray for ``segments="uniform"`` (the paper's 10).
 DEFAULT_MAX_SEGMENTS = 10
 
-# --- shape.py (PLUGIN) --------------------------------------------------------------------
+# --- plugin/shape.py (PLUGIN) -----------------------------------------------------------------
 
 #: Below this |n·r̂| (unit normal vs. unit radial direction from the region centre) the uv tangents
 #: of the spherical parameterisation are projected orthogonally onto the tangent plane instead of
@@ -34,7 +34,7 @@ SHAPE_RADIAL_TANGENT_EPS = 1e-3
 #: loses every digit along the shortest axis.
 SHAPE_MAX_TRANSFORM_CONDITION = float(1 << 23)
 
-# --- reference.py (EVIDENCE): float64 reference intersector -------------------------
+# --- evidence/reference.py (EVIDENCE): float64 reference intersector --------------------------
 
 #: Longest piece (object-space units) of the clipped ray extent interpolated by one
 #: Chebyshev series in the reference; keeps the coefficient round-off (~eps * max|g| over
@@ -70,7 +70,7 @@ REFERENCE_LIGHT_DIR = (0.4, 0.8, 0.45)
 #: (ambient, headlight, key light) weights of :func:`reference.shade`.
 REFERENCE_SHADING_WEIGHTS = (0.1, 0.55, 0.35)
 
-# --- compare.py (EVIDENCE): primary-ray comparison of methods ------------------------------
+# --- evidence/compare.py (EVIDENCE): primary-ray comparison of methods ------------------------
 
 #: |Δt| (world units, unit camera directions) above which a hit on the wrong sheet is counted:
 #: two default march steps, far above the refined root error of a right-sheet hit (~1e-5).
@@ -88,7 +88,7 @@ COMPARE_FIGURE_DPI = 110
 #: Smallest image side compared: scikit-image's SSIM uses a 7x7 window.
 COMPARE_MIN_SIZE = 7
 
-# --- march.py, segments.py (INTERSECT) ------------------------------------------------------
+# --- intersect/march.py, intersect/segments.py (INTERSECT) ------------------------------------
 
 #: Illinois (modified regula falsi) iterations that refine a root inside the march step where
 #: the sign change was found. From a 0.005 bracket, 8 iterations reach float32 resolution on
@@ -115,7 +115,7 @@ BOUNDS_MAX_CELLS = 1 << 11
 #: (float32 rounding of an extent that is a multiple of it) is merged into its predecessor.
 SEGMENT_MERGE_FRACTION = 1e-3
 
-# --- cli.py, imagefiles.py (CLI) ----------------------------------------------------------
+# --- cli/__init__.py, cli/imagefiles.py (CLI) -------------------------------------------------
 
 #: Variant of ``mitsuba-algebraic render`` unless ``--variant`` is given.
 CLI_DEFAULT_VARIANT = "llvm_ad_rgb"
@@ -165,7 +165,7 @@ CLI_ERROR_EXCERPT = 60
 #: Longest error message (e.g. Mitsuba's loader error, which may repeat a bad input) the CLI prints.
 CLI_ERROR_MESSAGE = 600
 
-# --- isolate.py (ISOLATE): certified first-root isolation, adaptive segments ---------------
+# --- intersect/isolate/ (ISOLATE): certified first-root isolation, adaptive segments ----------
 
 #: Deepest de Casteljau midpoint-subdivision level per fitted segment (dyadic intervals of width
 #: 2^-depth of the segment). A node that reaches it without being certified empty or isolated is
@@ -227,7 +227,7 @@ ISOLATE_SAMPLE_PRECISION = "float64"
 #: bounds (4 evaluations per segment; loosest).
 ISOLATE_ERROR_BOUND = "relative"
 
-# --- mesh_peer.py (EVIDENCE): marching-cubes mesh peer ---------------------------------------
+# --- evidence/mesh_peer.py (EVIDENCE): marching-cubes mesh peer -------------------------------
 
 #: Grid points of f evaluated per numpy batch when sampling the marching-cubes grid (bounds the
 #: float64 temporaries to ~100 MB whatever the resolution; a 512^3 grid is sampled in slabs).
@@ -240,7 +240,7 @@ MESH_PEER_MIN_GRADIENT = 1e-9
 #: Seconds between RSS samples while a mesh is built (peak-memory estimate).
 MESH_PEER_RSS_POLL = 0.01
 
-# --- parser.py (SURFACES) ---------------------------------------------------------------------
+# --- surfaces/parser.py (SURFACES) ------------------------------------------------------------
 
 #: Longest accepted equation text, in characters (hostile-input guard).
 PARSER_MAX_LENGTH = 100_000
@@ -256,7 +256,7 @@ PARSER_MAX_NESTING = 64
 #: admitting any single dense power such as (x+y+z+1)^14 (about 16 000 products).
 PARSER_MAX_WORK = 300_000
 
-# --- integrator.py (PLUGIN) -------------------------------------------------------------------
+# --- plugin/integrator.py (PLUGIN) ------------------------------------------------------------
 
 #: Defaults of ``algebraic_path``, those of Mitsuba's ``path`` (-1 = infinite depth).
 PATH_MAX_DEPTH = -1
@@ -265,7 +265,7 @@ PATH_RR_DEPTH = 5
 #: Normals ``algebraic_aov`` can write: the shading frame's normal or the geometric one.
 AOV_NORMALS = ("shading", "geometric")
 
-# --- shape.py / scene_api.py (CITIZEN): variants ------------------------------------------
+# --- plugin/shape.py / plugin/scene_api.py (CITIZEN): variants --------------------------------
 
 #: Prefixes of the Mitsuba variants the ``algebraic`` shape runs on (the JIT ones; scalar
 #: variants would trace one ray per Python call and are refused at load).

@@ -110,11 +110,12 @@ def run_case(command, env):
 def write_stage(exr, rounds):
     """In-process seconds (median) of writing the rendered frame the old way (Mitsuba's Bitmap:
     PIZ-compressed EXR, then sRGB conversion and PNG at zlib level 5, as the CLI did before) and
-    the new way (:mod:`mitsuba_algebraic.imagefiles`), alternating."""
+    the new way (:mod:`mitsuba_algebraic.cli.imagefiles`), alternating."""
     import mitsuba as mi
     import numpy as np
     mi.set_variant("llvm_ad_rgb")
-    from mitsuba_algebraic import cli, imagefiles
+    from mitsuba_algebraic import cli
+    from mitsuba_algebraic.cli import imagefiles
     image = np.ascontiguousarray(np.array(mi.Bitmap(str(exr)), dtype=np.float32))
     out = exr.parent
     times = {"old exr": [], "old png": [], "new exr": [], "new png": []}

@@ -4,7 +4,7 @@
 One run renders the same scene (a torus seen from outside, an environment light and a point light,
 ``prb`` with ``max_depth`` 3) twice per round: with the ``algebraic`` torus (preset ``torus``,
 differentiated by its parameter ``R``), and with a ``RES^3`` marching-cubes mesh of it
-(:mod:`mitsuba_algebraic.mesh_peer`, differentiated by its ``vertex_positions``). A pass is
+(:mod:`mitsuba_algebraic.evidence.mesh_peer`, differentiated by its ``vertex_positions``). A pass is
 ``mi.render`` (primal) plus ``dr.backward`` of an L2 image loss (prb's adjoint pass)
 (the mesh's pass includes its acceleration-structure rebuild after the vertex update, which a mesh
 optimisation pays too; a third variant differentiates the mesh's BSDF, with no rebuild), evaluated
@@ -31,7 +31,8 @@ import mitsuba as mi
 mi.set_variant("llvm_ad_rgb")
 
 import mitsuba_algebraic  # noqa: E402,F401  (registers the plugins)
-from mitsuba_algebraic import mesh_peer, presets  # noqa: E402
+from mitsuba_algebraic.evidence import mesh_peer
+from mitsuba_algebraic.surfaces import presets  # noqa: E402
 
 BSDF = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.7, 0.5, 0.3]}}
 
@@ -121,7 +122,8 @@ def main():
           f"mesh build {peer.build_seconds:.2f} s (not in the pass)")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump(dict(args=vars(args), rows=rows, ratio=ratio, bsdf_ratio=bsdf_ratio, triangles=int(peer.faces.shape[0])), f, indent=2)
+            json.dump(dict(args=vars(args), rows=rows, ratio=ratio, bsdf_ratio=bsdf_ratio,
+                           triangles=int(peer.faces.shape[0])), f, indent=2)
 
 
 if __name__ == "__main__":

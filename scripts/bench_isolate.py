@@ -13,7 +13,7 @@ are intersected, in ONE run, by
   ``RES^3`` traced by Mitsuba (``mesh_peer``), with its build time reported separately.
 
 Each method runs once untimed (kernel compilation), then in ``--reps`` round-robin rounds
-(``mitsuba_algebraic.timing.round_robin``: each round calls every method once, so load changes on a
+(``mitsuba_algebraic.evidence.timing.round_robin``: each round calls every method once, so load changes on a
 shared machine hit all alike); a timed call is
 ``dr.eval`` + ``dr.sync_thread`` around the intersection, so Python tracing is included (as in a
 render). Reported: median and best wall time, the process CPU time of the best call (robust when
@@ -98,8 +98,11 @@ def main():
     args = ap.parse_args()
 
     mi.set_variant(args.variant)
-    from mitsuba_algebraic import intersect, isolate, mesh_peer, presets, rays, reference, segments, settings, timing
-    from mitsuba_algebraic import methods as options
+    from mitsuba_algebraic import intersect, settings
+    from mitsuba_algebraic.evidence import mesh_peer, rays, reference, timing
+    from mitsuba_algebraic.intersect import isolate, segments
+    from mitsuba_algebraic.intersect import methods as options
+    from mitsuba_algebraic.surfaces import presets
 
     width, height = (1920, 1080) if args.full else (480, 270)
     surface = presets.get(args.surface)

@@ -49,8 +49,7 @@ import numpy as np  # noqa: E402
 
 mi.set_variant("llvm_ad_rgb")
 
-import mitsuba_algebraic  # noqa: E402  (installs the patch for the variant)
-from mitsuba_algebraic import scene_api  # noqa: E402
+from mitsuba_algebraic.plugin import scene_api  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).resolve().parent.parent / "results" / "scene_api"
 
@@ -154,7 +153,8 @@ def dispatch_cost(counts, res, reps):
     grid: through the ``dr.switch`` over the N shapes, and as one direct call of one shape's method
     on all lanes (what a single target costs)."""
     import functools
-    from mitsuba_algebraic import tracing
+
+    from mitsuba_algebraic.plugin import tracing
     rows = []
     for n in counts:
         scene = grid_scene(n, "algebraic", res)
@@ -165,9 +165,12 @@ def dispatch_cost(counts, res, reps):
         pi = scene.ray_intersect_preliminary(ray)
         index = tracing._algebraic_index(pi, shapes, pi.is_valid())
         dr.eval(pi, index)
-        calls = {"switch": lambda: dr.switch(index - 1, [functools.partial(tracing._shape_interaction, s)
-                                                         for s in shapes], ray, pi, mi.RayFlags.All, index > 0),
-                 "direct": lambda: shapes[0].compute_surface_interaction(ray, pi, mi.RayFlags.All, index > 0)}
+        # Bound now (default arguments): each count's rays and shapes, not the last loop iteration's.
+        calls = {"switch": lambda index=index, shapes=shapes, ray=ray, pi=pi: dr.switch(
+                     index - 1, [functools.partial(tracing._shape_interaction, s) for s in shapes], ray, pi,
+                     mi.RayFlags.All, index > 0),
+                 "direct": lambda shapes=shapes, ray=ray, pi=pi, index=index: shapes[0].compute_surface_interaction(
+                     ray, pi, mi.RayFlags.All, index > 0)}
         row = {"shapes": n}
         for name, call in calls.items():
             times = []

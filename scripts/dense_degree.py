@@ -17,8 +17,9 @@ import numpy as np
 
 mi.set_variant("llvm_ad_rgb")
 
-from mitsuba_algebraic import intersect, methods, segments, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import intersect, settings
+from mitsuba_algebraic.intersect import methods, segments
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 METHODS = {
     "chebyshev/uniform": methods.March(),

@@ -35,7 +35,7 @@ COLUMNS = ("surface", "basis", "segments", "root_finder", "step", "rays", "refer
 
 def engine_intersect(mi, dr, intersect, surface, method, o, d, bbox):
     """Run the engine on float32 rays; returns numpy float64 t and bool hit."""
-    from mitsuba_algebraic import rays
+    from mitsuba_algebraic.evidence import rays
 
     oo, dd = rays.to_rays(o, d)
     t, hit = intersect.intersect(surface, method, oo, dd, mi.Float(np.inf), tuple(bbox[0]), tuple(bbox[1]))
@@ -104,7 +104,10 @@ def main(argv=None):
     import drjit as dr
     import mitsuba as mi
     mi.set_variant(args.variant)
-    from mitsuba_algebraic import intersect, methods, presets, rays, reference, settings
+    from mitsuba_algebraic import intersect, settings
+    from mitsuba_algebraic.evidence import rays, reference
+    from mitsuba_algebraic.intersect import methods
+    from mitsuba_algebraic.surfaces import presets
 
     step = settings.DEFAULT_STEP if args.step is None else args.step
     if args.wrong_root is None:

@@ -3,7 +3,7 @@
 The view is ``scenes/figure2.xml`` (a close-up of the Barth sextic, paper eq. (1), on its thin
 parts where cones meet at the nodes). Primary rays only, shaded identically for every method by
 ``reference.shade`` (headlight + key light on the analytic normal), as in
-``mitsuba_algebraic.compare``:
+``mitsuba_algebraic.evidence.compare``:
 
 - (a-d) one polynomial segment per ray in the monomial, Bernstein, Lagrange and Chebyshev bases,
 - (e) the direct march of f (the paper's baseline),
@@ -63,7 +63,8 @@ def write_panels(result, path, errors=False, dpi=100):
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
 
-    from mitsuba_algebraic import compare, settings
+    from mitsuba_algebraic import settings
+    from mitsuba_algebraic.evidence import compare
 
     h, w = result.reference["hit"].shape
     scale = 1.0 / 100.0  # inches per pixel: panels at (about) native resolution at dpi 100
@@ -139,7 +140,9 @@ def main(argv=None):
     mi.set_variant(args.variant)
     import mitsuba_algebraic
     mitsuba_algebraic.register()
-    from mitsuba_algebraic import arguments, compare, settings
+    from mitsuba_algebraic import settings
+    from mitsuba_algebraic.cli import arguments
+    from mitsuba_algebraic.evidence import compare
 
     res = (160, 160) if args.quick else arguments.parse_resolution(args.res)
     step = settings.DEFAULT_STEP if args.step is None else args.step

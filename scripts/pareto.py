@@ -1,7 +1,7 @@
 """Speed vs accuracy: every intersection method, and a marching-cubes mesh, against the float64 reference.
 
 For each surface (a fixed view of it) this renders the primary-ray first hits of every method
-the engine accepts -- for every option type of ``mitsuba_algebraic.methods`` (the paper's march
+the engine accepts -- for every option type of ``mitsuba_algebraic.intersect.methods`` (the paper's march
 with a fitted basis, the direct march, the certified isolator, and any registered one) its bases x
 its segmenting schemes (``methods.option_types()`` and each type's ``accepted_bases()`` /
 ``accepted_segments()``), with march steps {0.005, 0.01, 0.02, 0.05} where it marches --
@@ -15,7 +15,7 @@ and measures
   ``reference.shade`` for all, normals = float64 gradient at each method's hit point), depth RMSE
   and median |Δt| on pixels both hit, and the hit/miss mismatch rate.
 
-The mesh peer (``mitsuba_algebraic.mesh_peer``) is the alternative a Mitsuba user has today:
+The mesh peer (``mitsuba_algebraic.evidence.mesh_peer``) is the alternative a Mitsuba user has today:
 marching cubes at several grid resolutions, loaded as an ``mi.Mesh`` and traced by
 ``scene.ray_intersect_preliminary`` (Embree on the LLVM variants); its per-frame time is the
 first-hit pass, and its build time (grid sampling + marching cubes + scene/BVH build) and memory are
@@ -64,7 +64,7 @@ def translated(surface, offset, name):
     The expanded monomial coefficients grow like |offset|^N and cancel to O(1) values near the
     surface, so float32 evaluation of f loses digits (the float64 reference does not).
     """
-    from mitsuba_algebraic.surface import Surface
+    from mitsuba_algebraic.surfaces.polynomial import Surface
 
     text = surface.equation
     for var, off in zip("xyz", offset):
@@ -77,7 +77,7 @@ def translated(surface, offset, name):
 
 def surfaces():
     """The benchmark surfaces: ``(key, description, surface, eye, target, fov)``."""
-    from mitsuba_algebraic import presets
+    from mitsuba_algebraic.surfaces import presets
 
     barth = presets.get("barth_sextic")
     kummer = presets.get("kummer_quartic")
@@ -101,7 +101,7 @@ def view_rays(eye, target, fov, width, height):
     """Pixel-centre rays of a perspective camera (z up), float32-rounded, as float64 numpy."""
     import mitsuba as mi
 
-    from mitsuba_algebraic import rays, reference
+    from mitsuba_algebraic.evidence import rays, reference
 
     sensor = mi.load_dict({"type": "perspective", "fov": fov,
                            "to_world": mi.ScalarTransform4f().look_at(origin=eye, target=target, up=(0, 0, 1)),
@@ -111,9 +111,9 @@ def view_rays(eye, target, fov, width, height):
 
 
 def methods(steps):
-    """Every option type's combinations of names (``mitsuba_algebraic.methods``' listings, data-driven):
+    """Every option type's combinations of names (``mitsuba_algebraic.intersect.methods``' listings, data-driven):
     its bases x its segmenting schemes, x ``steps`` where it marches."""
-    from mitsuba_algebraic import methods as options
+    from mitsuba_algebraic.intersect import methods as options
 
     out = []
     for cls in options.option_types():
@@ -139,7 +139,7 @@ def errors(ref, o, d, t, hit, normals, shape):
     """Error figures of one image against the reference images."""
     from skimage.metrics import structural_similarity
 
-    from mitsuba_algebraic import reference
+    from mitsuba_algebraic.evidence import reference
 
     ref_hit, ref_t = ref["hit"].ravel(), ref["depth"].ravel()
     shaded = reference.shade(normals, hit, d).reshape(shape)
@@ -180,7 +180,7 @@ def mesh_frame(surface, resolution, rays):
     import drjit as dr
     import mitsuba as mi
 
-    from mitsuba_algebraic import mesh_peer
+    from mitsuba_algebraic.evidence import mesh_peer
 
     peer = mesh_peer.build_mesh(surface, resolution)
     scene, _, scene_s = mesh_peer.to_mitsuba(peer)
@@ -359,9 +359,9 @@ def _fmt(v):
 
 def sweep_surface(entry, method_list, resolutions, width, height, reps, hardware):
     """All methods and meshes on one surface's view: the rows (with Pareto flags) of that surface."""
-    from mitsuba_algebraic import rays as ray_batches
-    from mitsuba_algebraic import reference, timing
-    from mitsuba_algebraic.compare import method_label
+    from mitsuba_algebraic.evidence import rays as ray_batches
+    from mitsuba_algebraic.evidence import reference, timing
+    from mitsuba_algebraic.evidence.compare import method_label
 
     key, title, surface, eye, target, fov = entry
     o, d = view_rays(eye, target, fov, width, height)

@@ -81,8 +81,8 @@ def evaluation_costs(lanes, steps, reps, step):
     import mitsuba as mi
     import numpy as np
 
-    from mitsuba_algebraic import basis as basis_module
-    from mitsuba_algebraic import presets
+    from mitsuba_algebraic import bases as basis_module
+    from mitsuba_algebraic.surfaces import presets
 
     surface = presets.get("barth_sextic")
     rng = np.random.default_rng(1)
@@ -163,7 +163,9 @@ def main(argv=None):
     mi.set_variant(args.variant)
     import mitsuba_algebraic
     mitsuba_algebraic.register()
-    from mitsuba_algebraic import arguments, compare, settings
+    from mitsuba_algebraic import settings
+    from mitsuba_algebraic.cli import arguments
+    from mitsuba_algebraic.evidence import compare
 
     res, reps = ((480, 270), 2) if args.quick else (arguments.parse_resolution(args.res), args.reps)
     step = settings.DEFAULT_STEP if args.step is None else args.step

@@ -12,7 +12,8 @@ test. Tolerances (u = unit round-off):
 import mitsuba as mi
 import numpy as np
 
-from mitsuba_algebraic import basis, polyutils
+from mitsuba_algebraic import bases as basis
+from mitsuba_algebraic import numerics as polyutils
 
 EPS64 = 2.0 ** -53
 U32 = 2.0 ** -24

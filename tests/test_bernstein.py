@@ -4,7 +4,8 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import basis, bernstein
+from mitsuba_algebraic import bases as basis
+from mitsuba_algebraic.bases import bernstein
 
 ref = _bases.bernstein_reference
 

@@ -5,8 +5,10 @@ References: closed-form extents of a sphere and of planes, and a dense float64 g
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import bounds, presets, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.intersect import bounds
+from mitsuba_algebraic.surfaces import presets
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 SPHERE = "x^2 + y^2 + z^2 - 1"
 

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from numpy.polynomial import chebyshev as C
 
-from mitsuba_algebraic import basis, chebyshev
+from mitsuba_algebraic import bases as basis
+from mitsuba_algebraic.bases import chebyshev
 
 
 def ref(c, s):

@@ -1,4 +1,4 @@
-"""Tests of the command line (mitsuba_algebraic/cli.py): ``mitsuba-algebraic render``."""
+"""Tests of the command line (mitsuba_algebraic/cli/__init__.py): ``mitsuba-algebraic render``."""
 import pathlib
 
 import mitsuba as mi
@@ -171,8 +171,8 @@ def test_shipped_scenes_render(scene, tmp_path, variant):
 
 @pytest.mark.parametrize("scene", sorted(p.name for p in SCENES.glob("*.xml")))
 def test_shipped_scenes_default_to_the_isolator_and_take_paper_methods_by_spec(scene, variant):
-    from mitsuba_algebraic import methods
-    from mitsuba_algebraic.shape import AlgebraicShape
+    from mitsuba_algebraic.intersect import methods
+    from mitsuba_algebraic.plugin.shape import AlgebraicShape
 
     def shape_methods(**defines):
         loaded = mi.load_file(str(SCENES / scene), resx=8, resy=8, **defines)

@@ -1,4 +1,4 @@
-"""Tests of the primary-ray comparison (``mitsuba_algebraic.compare``).
+"""Tests of the primary-ray comparison (``mitsuba_algebraic.evidence.compare``).
 
 Pinned down: the method-spec grammar (good specs give the right ``Method``, bad ones a
 ValueError naming the accepted values); that the view's rays and transforms are right (the
@@ -14,7 +14,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import compare, compare_command, methods, settings
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.cli import compare_command
+from mitsuba_algebraic.evidence import compare
+from mitsuba_algebraic.intersect import methods
 
 SCENE = """<scene version="3.0.0">
     <default name="step" value="0.005"/>

@@ -1,4 +1,4 @@
-"""Tests of ``mitsuba_algebraic.guard``: who is warned that algebraic shapes are not seen.
+"""Tests of ``mitsuba_algebraic.plugin.guard``: who is warned that algebraic shapes are not seen.
 
 Messages are captured from Mitsuba's logger. The rule under test: integrators written in
 Python see algebraic shapes (no warning); Mitsuba's C++ integrators do not (one warning per
@@ -9,9 +9,7 @@ import importlib
 import mitsuba as mi
 import pytest
 
-from mitsuba_algebraic import guard
-
-from _log import log_messages  # noqa: F401 (fixture)
+from mitsuba_algebraic.plugin import guard
 
 
 def floor():

@@ -1,4 +1,4 @@
-"""Tests of the CLI's image writers (mitsuba_algebraic/imagefiles.py), read back by independent
+"""Tests of the CLI's image writers (mitsuba_algebraic/cli/imagefiles.py), read back by independent
 readers: OpenEXR through ``mi.Bitmap`` and libpng through Pillow."""
 import zlib
 
@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mitsuba_algebraic import imagefiles, settings
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.cli import imagefiles
 
 
 def test_exr_round_trip_through_openexr_is_bit_exact(tmp_path, variant):

@@ -19,8 +19,8 @@ Thresholds on these z-scores (16 blocks × 3 channels per image):
 
 The seeds are fixed, so the tests are deterministic.
 """
-import numpy as np
 import mitsuba as mi
+import numpy as np
 import pytest
 
 RES = 32
@@ -174,7 +174,7 @@ def test_integrators_load_from_xml():
 
 
 def test_bad_parameter_raises_value_error_from_the_class():
-    from mitsuba_algebraic import integrator
+    from mitsuba_algebraic.plugin import integrator
     props = mi.Properties("algebraic_path")
     props["max_depth"] = -3
     with pytest.raises(ValueError, match="max_depth"):

@@ -8,9 +8,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import basis as basis_module
-from mitsuba_algebraic import intersect, methods, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import bases as basis_module
+from mitsuba_algebraic import intersect, settings
+from mitsuba_algebraic.intersect import methods
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 TOL_T = 1e-4  # the accuracy target on t
 U32 = 2.0 ** -24

@@ -1,4 +1,4 @@
-"""Tests of the certified first-root isolator and of adaptive segments (``mitsuba_algebraic.isolate``).
+"""Tests of the certified first-root isolator and of adaptive segments (``mitsuba_algebraic.intersect.isolate``).
 
 References are independent of the code under test: polynomials are built from known roots or
 random coefficients in float64 with numpy (``numpy.polynomial``), ray hits come from the float64
@@ -10,7 +10,11 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as npoly
 
-from mitsuba_algebraic import bernstein, isolate, march, polyutils, presets, rays, reference, segments
+from mitsuba_algebraic import numerics as polyutils
+from mitsuba_algebraic.bases import bernstein
+from mitsuba_algebraic.evidence import rays, reference
+from mitsuba_algebraic.intersect import isolate, march, segments
+from mitsuba_algebraic.surfaces import presets
 
 MODES = ("single", "uniform", "adaptive")
 
@@ -366,7 +370,8 @@ def test_other_error_bound_modes_never_lose_a_hit(error_bound):
 
 @pytest.mark.parametrize("mode", MODES)
 def test_intersect_dispatches_to_the_isolator(mode):
-    from mitsuba_algebraic import intersect, methods
+    from mitsuba_algebraic import intersect
+    from mitsuba_algebraic.intersect import methods
     surface = presets.get("sphere")
     origin, direction = _random_rays(surface.bbox, 1000, np.random.default_rng(8))
     origin = origin.astype(np.float32).astype(np.float64)
@@ -390,13 +395,13 @@ def test_intersect_dispatches_to_the_isolator(mode):
 
 
 def test_adaptive_segments_need_the_isolator():
-    from mitsuba_algebraic import methods
+    from mitsuba_algebraic.intersect import methods
     with pytest.raises(ValueError, match="segments.*isolate"):
         methods.method_from(basis="bernstein", segments="adaptive", root_finder="march")
 
 
 def test_isolator_takes_only_the_bernstein_basis():
-    from mitsuba_algebraic import methods
+    from mitsuba_algebraic.intersect import methods
     assert methods.method_from(root_finder="isolate") == methods.method_from(root_finder="isolate", basis="bernstein")
     with pytest.raises(ValueError, match="basis"):
         methods.method_from(basis="chebyshev", root_finder="isolate")

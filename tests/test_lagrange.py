@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from mitsuba_algebraic import basis, lagrange, polyutils
+from mitsuba_algebraic import bases as basis
+from mitsuba_algebraic import numerics as polyutils
+from mitsuba_algebraic.bases import lagrange
 
 
 def ref(c, s):

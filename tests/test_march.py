@@ -5,7 +5,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import march
+from mitsuba_algebraic.intersect import march
 
 STEP = 0.005
 

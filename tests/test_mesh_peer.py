@@ -2,8 +2,10 @@
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import mesh_peer, presets, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.evidence import mesh_peer
+from mitsuba_algebraic.surfaces import presets
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 
 def _sphere_rays(n, seed=1):

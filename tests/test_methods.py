@@ -3,8 +3,9 @@ one-string form (parse/label) and the listings of accepted names (from the regis
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import basis as basis_module
-from mitsuba_algebraic import methods, segments, settings
+from mitsuba_algebraic import bases as basis_module
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.intersect import methods, segments
 
 
 def test_default_is_the_certified_isolator_with_adaptive_segments():

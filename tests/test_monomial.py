@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
 
-from mitsuba_algebraic import basis, monomial
+from mitsuba_algebraic import bases as basis
+from mitsuba_algebraic.bases import monomial
 
 
 def ref(c, s):

@@ -1,4 +1,4 @@
-"""Tests of mitsuba_algebraic/parametric.py: surfaces whose coefficients are polynomials in parameters.
+"""Tests of mitsuba_algebraic/surfaces/parametric.py: surfaces whose coefficients are polynomials in parameters.
 
 References: the same equation with the values written in as literals (parsed exactly by
 parser.parse) and closed-form derivatives of the torus coefficients.
@@ -7,9 +7,9 @@ import drjit as dr
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import parser
-from mitsuba_algebraic.parametric import ParametricSurface
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic.surfaces import parser
+from mitsuba_algebraic.surfaces.parametric import ParametricSurface
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 TORUS = "(x^2 + y^2 + z^2 + R^2 - r^2)^2 - 4*R^2*(x^2 + y^2)"
 Float, Float64 = dr.llvm.ad.Float, dr.llvm.ad.Float64

@@ -1,4 +1,4 @@
-"""Tests for mitsuba_algebraic.parser: expansion against independent arithmetic, exact
+"""Tests for mitsuba_algebraic.surfaces.parser: expansion against independent arithmetic, exact
 cancellation, every rejected input with its message, and a fuzz run."""
 import math
 import random
@@ -6,8 +6,9 @@ import random
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import parser, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.surfaces import parser
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 PHI = (1 + math.sqrt(5)) / 2
 

@@ -1,11 +1,12 @@
-"""Tests for mitsuba_algebraic.presets: catalogue, degrees, known points, and the
+"""Tests for mitsuba_algebraic.surfaces.presets: catalogue, degrees, known points, and the
 published node (ordinary double point) counts re-counted numerically."""
 import math
 
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import presets, settings
+from mitsuba_algebraic import settings
+from mitsuba_algebraic.surfaces import presets
 
 PHI = (1 + math.sqrt(5)) / 2
 SQRT2 = math.sqrt(2)

@@ -3,7 +3,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import rays
+from mitsuba_algebraic.evidence import rays
 
 
 def test_round_trip_is_the_float32_rounding():

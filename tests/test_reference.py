@@ -1,4 +1,4 @@
-"""Validation of the float64 reference intersector (``mitsuba_algebraic.reference``).
+"""Validation of the float64 reference intersector (``mitsuba_algebraic.evidence.reference``).
 
 The reference is the ground truth of every accuracy figure, so it is checked here against
 references that share none of its code: numpy's own Chebyshev root finder, closed-form
@@ -9,7 +9,8 @@ import numpy as np
 import numpy.polynomial.chebyshev as npc
 import pytest
 
-from mitsuba_algebraic import presets, reference
+from mitsuba_algebraic.evidence import reference
+from mitsuba_algebraic.surfaces import presets
 
 PHI = (1.0 + 5.0 ** 0.5) / 2.0
 BOX = ((-2.0, -2.0, -2.0), (2.0, 2.0, 2.0))

@@ -2,7 +2,7 @@
 
 Hangs are bounded by a subprocess timeout, crashes are told by the exit signal of a subprocess,
 wrong images are compared with the unscaled polynomial, a tight box, or the float64 reference
-(mitsuba_algebraic.reference). Images are small (32x24 or 48x36).
+(mitsuba_algebraic.evidence.reference). Images are small (32x24 or 48x36).
 """
 import json
 import os
@@ -15,8 +15,10 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import intersect, march, methods, reference, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import intersect, settings
+from mitsuba_algebraic.evidence import reference
+from mitsuba_algebraic.intersect import march, methods
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SPHERE = "x^2 + y^2 + z^2 - 1"

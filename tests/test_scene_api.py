@@ -1,4 +1,4 @@
-"""Tests of ``mitsuba_algebraic.scene_api``: Mitsuba's Python integrators see algebraic shapes.
+"""Tests of ``mitsuba_algebraic.plugin.scene_api``: Mitsuba's Python integrators see algebraic shapes.
 
 References are Mitsuba's native ``sphere`` rendered by the same integrator, compared by block
 means at equal spp with the noise model of tests/test_integrator.py (``assert_blocks_agree``:
@@ -10,13 +10,19 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
+from test_integrator import (
+    DIFFUSE,
+    GLASS,
+    algebraic_sphere,
+    assert_blocks_agree,
+    block_z,
+    cornell_scene,
+    native_sphere,
+    render,
+    sphere_scene,
+)
 
-from mitsuba_algebraic import scene_api
-from mitsuba_algebraic import tracing
-
-from _log import log_messages  # noqa: F401 (fixture)
-from test_integrator import (DIFFUSE, GLASS, algebraic_sphere, assert_blocks_agree, block_z, cornell_scene,
-                             native_sphere, render, sphere_scene)
+from mitsuba_algebraic.plugin import scene_api, tracing
 
 
 def register_tutorial_integrator():

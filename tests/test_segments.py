@@ -5,7 +5,7 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import methods, segments
+from mitsuba_algebraic.intersect import methods, segments
 
 BOX = ((-1.0, -2.0, -0.5), (1.0, 2.0, 0.5))
 

@@ -1,4 +1,4 @@
-"""Tests of the ``algebraic`` shape plugin (mitsuba_algebraic/shape.py).
+"""Tests of the ``algebraic`` shape plugin (mitsuba_algebraic/plugin/shape.py).
 
 References are independent of the code under test: Mitsuba's native ``sphere`` (ray distances,
 normals, shading frames, tangents) and closed-form ray/sphere distances.
@@ -7,10 +7,11 @@ import drjit as dr
 import mitsuba as mi
 import numpy as np
 import pytest
-
-from mitsuba_algebraic import methods, reference, settings, tracing
-
 from _rays import random_rays
+
+from mitsuba_algebraic.evidence import reference
+from mitsuba_algebraic.intersect import methods
+from mitsuba_algebraic.plugin import tracing
 
 SPHERE = "x^2 + y^2 + z^2 - 1"
 BOX = dict(bbox_min=[-1.1, -1.1, -1.1], bbox_max=[1.1, 1.1, 1.1])
@@ -44,7 +45,7 @@ def scene_with(alg, native=None):
     if native is not None:
         d["native"] = native
     scene = mi.load_dict(d)
-    from mitsuba_algebraic.shape import AlgebraicShape
+    from mitsuba_algebraic.plugin.shape import AlgebraicShape
     shapes = {("alg" if isinstance(s, AlgebraicShape) else "native"): s for s in scene.shapes()}
     return scene, shapes["alg"], shapes.get("native")
 
@@ -69,7 +70,7 @@ def test_loads_from_dict_with_equation():
 
 
 def test_loads_preset_with_its_default_box():
-    from mitsuba_algebraic import presets
+    from mitsuba_algebraic.surfaces import presets
     shape = load_shape(surface="barth_sextic", basis="monomial", segments="single", step=0.01)
     expected = presets.get("barth_sextic")
     assert shape.surface.degree == 6
@@ -183,8 +184,8 @@ def test_plane_clipped_to_a_sphere_is_a_disc(method):
 def test_sphere_clipped_shape_hits_where_the_float64_reference_does():
     """Clebsch cubic (extends to infinity) clipped to a ball: every ray well away from the ball's
     boundary and from grazing the surface agrees with reference.reference_intersect(sphere=...)."""
-    from mitsuba_algebraic import presets
-    from mitsuba_algebraic.segments import Sphere
+    from mitsuba_algebraic.intersect.segments import Sphere
+    from mitsuba_algebraic.surfaces import presets
     surface = presets.get("clebsch_cubic")
     ball = Sphere((0.1, 0.0, -0.1), 1.2)
     shape = load_shape(surface="clebsch_cubic", clip_center=list(ball.center), clip_radius=ball.radius)
@@ -253,7 +254,7 @@ def test_bad_parameters_are_rejected_naming_the_parameter(params, words):
 
 
 def test_direct_construction_raises_value_error():
-    from mitsuba_algebraic.shape import AlgebraicShape
+    from mitsuba_algebraic.plugin.shape import AlgebraicShape
     props = mi.Properties("algebraic")
     props["equation"] = SPHERE
     props["bbox_min"] = mi.ScalarPoint3f(-1, -1, -1)
@@ -514,12 +515,13 @@ def test_editing_parameters_and_to_world_compiles_no_kernel():
     assert all(k["cache_hit"] for k in kernels)
 
 
-@pytest.mark.parametrize("method", [dict(basis="chebyshev", segments="uniform"), dict(basis="bernstein", root_finder="isolate", segments="adaptive")],
+@pytest.mark.parametrize("method", [dict(basis="chebyshev", segments="uniform"),
+                                    dict(basis="bernstein", root_finder="isolate", segments="adaptive")],
                          ids=["march", "isolate"])
 def test_parametric_preset_hits_like_its_literal_equation(method):
     # The torus preset (parameters R, r as opaque coefficients) against the same torus written with
     # literal coefficients: the same hits; |dt| from r = 0.4 being float32 in one, float64 in the other.
-    from mitsuba_algebraic import presets
+    from mitsuba_algebraic.surfaces import presets
     parametric = load_shape(surface="torus", **method)
     literal = load_shape(equation=presets.equation("torus"), bbox_min=[-1.5, -1.5, -0.5], bbox_max=[1.5, 1.5, 0.5],
                          **method)

@@ -1,14 +1,13 @@
-"""Tests of ``mitsuba_algebraic.shape_groups``: many shapes of one surface, one traced kernel.
+"""Tests of ``mitsuba_algebraic.plugin.shape_groups``: many shapes of one surface, one traced kernel.
 
 The reference is a scene of Mitsuba's native spheres with the same transforms; hit
 distances agree to the float32 root refinement (T_TOL as in tests/test_tracing.py).
 """
+import _rays
 import mitsuba as mi
 import numpy as np
 
-from mitsuba_algebraic import tracing
-
-import _rays
+from mitsuba_algebraic.plugin import tracing
 
 T_TOL = 1e-4
 BOX = {"bbox_min": [-1.1] * 3, "bbox_max": [1.1] * 3}

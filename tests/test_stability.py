@@ -18,9 +18,12 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-from mitsuba_algebraic import basis as basis_module
-from mitsuba_algebraic import intersect, isolate, methods, presets, reference, segments, settings
-from mitsuba_algebraic.surface import Surface
+from mitsuba_algebraic import bases as basis_module
+from mitsuba_algebraic import intersect, settings
+from mitsuba_algebraic.evidence import reference
+from mitsuba_algebraic.intersect import isolate, methods, segments
+from mitsuba_algebraic.surfaces import presets
+from mitsuba_algebraic.surfaces.polynomial import Surface
 
 STEP = settings.DEFAULT_STEP
 #: |Δt| above which a hit is a wrong answer: 0.2 march steps, far above float32 root errors

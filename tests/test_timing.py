@@ -3,7 +3,7 @@ import time
 
 import pytest
 
-from mitsuba_algebraic import timing
+from mitsuba_algebraic.evidence import timing
 
 
 def _recorder(log, name, seconds=0.0):

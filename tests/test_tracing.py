@@ -1,15 +1,14 @@
-"""Tests of ``mitsuba_algebraic.tracing``: merged scene queries and culling.
+"""Tests of ``mitsuba_algebraic.plugin.tracing``: merged scene queries and culling.
 
 References are scenes in which Mitsuba's native ``sphere`` stands where the algebraic unit
 sphere is (same ``to_world``).
 """
-import numpy as np
+import _rays
 import drjit as dr
 import mitsuba as mi
+import numpy as np
 
-from mitsuba_algebraic import tracing
-
-import _rays
+from mitsuba_algebraic.plugin import tracing
 
 UNIT_SPHERE = "x^2 + y^2 + z^2 - 1"
 N_RAYS = 4000
@@ -100,7 +99,10 @@ def compare_with_native(algebraic_dicts, native_dicts, others, seed):
     dr.eval(si, si_ref, si.to_world(si.wi), si_ref.to_world(si_ref.wi))
     # Shapes in declaration order, native twin first (they share ids), then the others.
     order = list(algebraic_dicts) + list(others)
-    by_id = lambda scene: [next(s for s in scene.shapes() if s.id() == key) for key in order]
+
+    def by_id(scene):
+        return [next(s for s in scene.shapes() if s.id() == key) for key in order]
+
     return si, si_ref, shape_index(si, by_id(ours)), shape_index(si_ref, by_id(ref))
 
 
