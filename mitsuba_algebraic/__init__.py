@@ -83,7 +83,7 @@ _PLUGIN_MODULES = ("plugin.shape", "plugin.shape_groups", "plugin.tracing", "plu
 _registered_variant = None
 
 
-def register():
+def register() -> None:
     """Register the ``algebraic`` shape and the ``algebraic_path``/``algebraic_aov``
     integrators for the active Mitsuba variant and patch its scene API (re-binding them
     after a variant change: ``mi.set_variant(v)`` then ``register()``).

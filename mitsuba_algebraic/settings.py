@@ -2,8 +2,10 @@
 
 Every numeric literal that changes behaviour (march step, degree limit, refinement
 iterations, default segment length ...) lives here so that the engine, the plugins and
-the tests agree on it.
+the tests agree on it. :func:`override` changes some for a ``with`` block, :func:`reset`
+restores :data:`DEFAULTS`.
 """
+import contextlib
 
 #: Largest total degree of a polynomial accepted by the parser and the fitters. Measured by
 #: scripts/dense_degree.py on dense (x + y + z)^N - 1 against its closed-form planes (4096 rays):
@@ -270,3 +272,39 @@ AOV_NORMALS = ("shading", "geometric")
 #: Prefixes of the Mitsuba variants the ``algebraic`` shape runs on (the JIT ones; scalar
 #: variants would trace one ray per Python call and are refused at load).
 JIT_VARIANT_PREFIXES = ("llvm_", "cuda_")
+
+# --- the settings as a whole ------------------------------------------------------------------
+
+#: The values above as shipped (names in upper case), for :func:`reset` and :func:`override`.
+DEFAULTS = {name: value for name, value in globals().items() if name.isupper() and name != "DEFAULTS"}
+
+
+def reset():
+    """Restore every setting to its shipped value (:data:`DEFAULTS`)."""
+    globals().update(DEFAULTS)
+
+
+@contextlib.contextmanager
+def override(**values):
+    """Set settings for the duration of a ``with`` block, then restore the previous values.
+
+    Settings are read where they are used, at trace time: kernels traced inside the block use
+    the new values. Unknown names raise ``ValueError`` naming them and the accepted ones.
+
+    Examples
+    --------
+    >>> from mitsuba_algebraic import settings
+    >>> with settings.override(ISOLATE_MAX_DEPTH=16):
+    ...     settings.ISOLATE_MAX_DEPTH
+    16
+    """
+    unknown = sorted(set(values) - set(DEFAULTS))
+    if unknown:
+        raise ValueError(f"settings.override(): unknown setting(s) {', '.join(unknown)}; accepted: "
+                         f"{', '.join(sorted(DEFAULTS))}")
+    previous = {name: globals()[name] for name in values}
+    globals().update(values)
+    try:
+        yield
+    finally:
+        globals().update(previous)

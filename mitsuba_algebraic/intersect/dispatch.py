@@ -11,13 +11,21 @@ step ``ds = step / (segment length)``) runs in the segment-local ``s``; the loop
 stops at the first segment with a root (the paper's Section 2–3). Steps and lengths are
 object-space distances (``d`` need not be unit length).
 """
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import drjit as dr
 
 from .. import bases as basis_module
+from ..surfaces.polynomial import Surface
 from . import bounds, march, methods, segments
 
 
-def intersect(surface, method, o, d, tmax, bbox_min, bbox_max, active=True, sphere=None):
+def intersect(surface: Surface, method: methods.Method, o: Any, d: Any, tmax: Any,
+              bbox_min: Sequence[float] | None, bbox_max: Sequence[float] | None, active: Any = True,
+              sphere: segments.Sphere | None = None) -> tuple[Any, Any]:
     """Smallest ``t`` in ``[t_near, min(t_far, tmax)]`` with ``f(o + t d) = 0``.
 
     Parameters

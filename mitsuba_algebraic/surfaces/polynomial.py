@@ -1,5 +1,7 @@
 """Algebraic surfaces: a polynomial f(x, y, z), its analytic gradient, evaluable on
 Dr.Jit arrays (any backend/precision, inside symbolic loops) and on numpy float64."""
+from __future__ import annotations
+
 import math
 from collections.abc import Mapping
 from functools import reduce
@@ -252,7 +254,7 @@ class Surface:
     arrays it uses ``dr.fma``; on numpy arrays ``a*b + c`` in float64.
     """
 
-    def __init__(self, terms, name="", bbox=None):
+    def __init__(self, terms: Mapping, name: str = "", bbox: tuple | None = None) -> None:
         if not isinstance(name, str):
             raise TypeError(f"Surface: name must be a str, got {type(name).__name__}")
         terms, self.degree = _validate_terms(terms)
@@ -267,7 +269,7 @@ class Surface:
         self.roundings = max([roundings] + [_trace(p)[1] for p in self._grad_plans if p is not None])
 
     @classmethod
-    def from_equation(cls, text, name="", bbox=None):
+    def from_equation(cls, text: str, name: str = "", bbox: tuple | None = None) -> Surface:
         """Build a surface from an equation string (see :func:`parser.parse`)."""
         surface = cls(parser.parse(text), name=name, bbox=bbox)
         surface.equation = text
@@ -311,7 +313,7 @@ class Surface:
         # numpy: scalar inputs give a float64 scalar rather than a 0-d array
         return result if is_dr or np.ndim(result) else np.float64(result)
 
-    def absolute(self):
+    def absolute(self) -> Surface:
         """The surface with the absolute values of these coefficients (``f_abs`` of the isolator's error
         bounds), built once and cached.
 
@@ -325,11 +327,11 @@ class Surface:
         return self._absolute
 
     @property
-    def variable_coefficients(self):
+    def variable_coefficients(self) -> bool:
         """Whether some coefficient is a Dr.Jit variable (parameter-valued, see :mod:`.parametric`)."""
         return any(dr.is_array_v(c) for c in self.terms.values())
 
-    def float_terms(self):
+    def float_terms(self) -> dict:
         """The (normalised) coefficients as Python floats (reads Dr.Jit ones back: outside kernels)."""
         return {m: float(_as_float(c)) for m, c in self.terms.items()}
 
@@ -387,7 +389,7 @@ class Surface:
         return g
 
     # --- text -----------------------------------------------------------------------
-    def to_string(self):
+    def to_string(self) -> str:
         """The expanded (normalised) polynomial as an equation string that :func:`parser.parse` reads
         back to exactly the same terms (coefficients printed with ``repr``)."""
         return "".join(_term_string(m, _as_float(c), n == 0) for n, (m, c) in enumerate(self.terms.items()))
