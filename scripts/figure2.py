@@ -110,7 +110,7 @@ def write_panels(result, path, errors=False, dpi=100):
 
 
 def sweep(compare, scene, res, halves, step, say):
-    """Rows of :func:`compare.compare` per box half-width (single segments, one uniform fit, direct)."""
+    """Rows of :func:`compare.compare_methods` per box half-width (single segments, one uniform fit, direct)."""
     import dataclasses
     specs = [f"{b}/single/step={step:g}" for b in BASES] + [f"chebyshev/uniform/step={step:g}",
                                                            f"direct/step={step:g}"]
@@ -118,7 +118,7 @@ def sweep(compare, scene, res, halves, step, say):
     for half in halves:
         view = compare.load_view(scene, resolution=res)
         view.shapes = [dataclasses.replace(s, bbox_min=(-half,) * 3, bbox_max=(half,) * 3) for s in view.shapes]
-        result = compare.compare(view, specs, direct=True, reps=0)
+        result = compare.compare_methods(view, specs, direct=True, reps=0)
         rows += [{"box_half_width": half, **row} for row in result.rows]
         say(f"box [-{half:g}, {half:g}]^3: " + ", ".join(f"{short(r['method'])} {r['ssim']:.4f}" for r in result.rows))
     return rows
@@ -158,7 +158,7 @@ def main(argv=None):
         print(text)
         report.append(text)
 
-    result = compare.compare(view, methods(step), direct=True, reps=0, progress=say)
+    result = compare.compare_methods(view, methods(step), direct=True, reps=0, progress=say)
     png = write_panels(result, args.out / "figure2.png")
     err_png = write_panels(result, args.out / "figure2_errors.png", errors=True, dpi=80)
     csv_path = compare.write_csv(result.rows, args.out / "figure2.csv")

@@ -37,7 +37,6 @@ import argparse
 import csv
 import math
 import platform
-import re
 import sys
 import time
 from pathlib import Path
@@ -58,23 +57,6 @@ COLUMNS = ("surface", "degree", "kind", "label", "spec", "basis", "segments", "r
            "front_ssim", "front_depth", "front_mismatch", "hardware")
 
 
-def translated(surface, offset, name):
-    """The surface moved by ``offset``, as an equation (x -> x - ox, ...) expanded by the parser.
-
-    The expanded monomial coefficients grow like |offset|^N and cancel to O(1) values near the
-    surface, so float32 evaluation of f loses digits (the float64 reference does not).
-    """
-    from mitsuba_algebraic.surfaces.polynomial import Surface
-
-    text = surface.equation
-    for var, off in zip("xyz", offset):
-        if off:
-            text = re.sub(rf"\b{var}\b", f"({var} - {float(off)!r})", text)
-    lo, hi = surface.bbox
-    bbox = (tuple(a + b for a, b in zip(lo, offset)), tuple(a + b for a, b in zip(hi, offset)))
-    return Surface.from_equation(text, name=name, bbox=bbox)
-
-
 def surfaces():
     """The benchmark surfaces: ``(key, description, surface, eye, target, fov)``."""
     from mitsuba_algebraic.surfaces import presets
@@ -86,7 +68,7 @@ def surfaces():
          20.0),
         ("clebsch_cubic", "Clebsch cubic (deg 3, smooth)", presets.get("clebsch_cubic"), (3.0, -4.0, 2.5),
          (0.0, 0.0, 0.0), 40.0),
-        ("kummer_far", "Kummer quartic moved to (50, 0, 0) (deg 4, 16 nodes)", translated(kummer, (50.0, 0.0, 0.0),
+        ("kummer_far", "Kummer quartic moved to (50, 0, 0) (deg 4, 16 nodes)", kummer.translated((50.0, 0.0, 0.0),
          "kummer_far"), (56.0, -8.0, 5.0), (50.0, 0.0, 0.0), 40.0),
         ("chmutov8", "Chmutov octic (deg 8, thin walls)", presets.get("chmutov", degree=8), (2.2, -3.0, 1.8),
          (0.0, 0.0, 0.0), 40.0),
@@ -191,7 +173,7 @@ def mesh_frame(surface, resolution, rays):
         dr.sync_thread()
         return out
 
-    t, hit, n = mesh_peer.first_hit(scene, rays[0], rays[1], normals=True)
+    t, hit, n = mesh_peer.intersect_mesh(scene, rays[0], rays[1], normals=True)
     figures = {"build_s": peer.build_seconds + scene_s, "scene_s": scene_s, "mesh_mb": peer.mesh_bytes / 2 ** 20,
                "peak_rss_mb": peer.peak_rss_delta / 2 ** 20}
     return frame, figures, t, hit, n

@@ -145,7 +145,7 @@ def test_a_sphere_clipped_shape_is_compared_inside_its_ball(tmp_path, variant):
     r = np.linalg.norm(p[:, :2], axis=1).reshape(view.shape)
     clear = np.abs(r - 1.0) > 1e-3
     assert np.array_equal(ref["hit"][clear], (r < 1.0)[clear]) and 100 < ref["hit"].sum() < r.size - 100
-    result = compare.compare(view, ["isolate", "direct"], reps=0)
+    result = compare.compare_methods(view, ["isolate", "direct"], reps=0)
     for row in result.rows:
         assert row["disagreement_pct"] == 0.0 and row["ssim"] > 0.999
 
@@ -184,7 +184,7 @@ def test_coarse_step_on_thin_torus_is_measured_worse(tmp_path, variant):
     path = write_scene(tmp_path, "thin_torus", "(x^2 + y^2 + z^2 + 1 - 0.0025)^2 - 4*(x^2 + y^2)",
                        "-1.2, -1.2, -0.2", "1.2, 1.2, 0.2", cam="0, 3.5, 2.5", target="0, 0, 0")
     view = compare.load_view(path)
-    result = compare.compare(view, ["direct", "direct/step=0.4"], reps=0)
+    result = compare.compare_methods(view, ["direct", "direct/step=0.4"], reps=0)
     fine, coarse = result.rows
     assert fine["reference_hits"] > 20
     assert coarse["ssim"] < fine["ssim"]
@@ -213,11 +213,11 @@ def test_time_frames_reports_and_respects_budget(sphere_scene):
 def test_compare_rejects_bad_input(sphere_scene, tmp_path, variant):
     view = compare.load_view(sphere_scene)
     with pytest.raises(ValueError, match="at least one method"):
-        compare.compare(view, [])
+        compare.compare_methods(view, [])
     with pytest.raises(ValueError, match="basis"):
-        compare.compare(view, ["nurbs"])
+        compare.compare_methods(view, ["nurbs"])
     with pytest.raises(ValueError, match="at least 7"):
-        compare.compare(compare.load_view(sphere_scene, resolution=(6, 32)), ["direct"])
+        compare.compare_methods(compare.load_view(sphere_scene, resolution=(6, 32)), ["direct"])
     with pytest.raises(ValueError, match="reps"):
         compare.time_frames(view, [None], 0)
     empty = tmp_path / "empty.xml"

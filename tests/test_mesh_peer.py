@@ -39,7 +39,7 @@ def test_sphere_mesh_first_hits_converge_like_h_squared(sphere_meshes):
     medians = {}
     for res, peer in sphere_meshes.items():
         scene, mesh, seconds = mesh_peer.to_mitsuba(peer)
-        t, hit = mesh_peer.first_hit(scene, o, d)
+        t, hit = mesh_peer.intersect_mesh(scene, o, d)
         assert hit[core].all()
         h = max(peer.spacing)
         err = np.abs(t[core] - t_exact[core])
@@ -54,7 +54,7 @@ def test_sphere_mesh_is_hit_where_the_sphere_is(sphere_meshes):
     o, d, b, t_exact = _sphere_rays(3000, seed=2)
     peer = sphere_meshes[64]
     scene, mesh, _ = mesh_peer.to_mitsuba(peer)
-    t, hit, n = mesh_peer.first_hit(scene, o, d, normals=True)
+    t, hit, n = mesh_peer.intersect_mesh(scene, o, d, normals=True)
     band = np.abs(b - 1.0) <= 2 * max(peer.spacing)
     np.testing.assert_array_equal(hit[~band], b[~band] < 1.0)
     # interpolated vertex normals are within a few degrees of the sphere's radial normal
@@ -158,7 +158,7 @@ def test_mesh_shading_normals_in_mitsuba_face_the_camera_on_the_torus(torus_mesh
     d = target - o
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     scene, _, _ = mesh_peer.to_mitsuba(torus_mesh)
-    t, hit, n = mesh_peer.first_hit(scene, o, d, normals=True)
+    t, hit, n = mesh_peer.intersect_mesh(scene, o, d, normals=True)
     assert hit.sum() > 500
     p = o[hit] + t[hit, None] * d[hit]
     assert np.all(np.sum(n[hit] * d[hit], axis=1) < 0.0)

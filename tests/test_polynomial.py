@@ -230,3 +230,16 @@ def test_drjit_coefficients_evaluate_like_float_coefficients():
     assert np.all(np.abs(got32 - expected) <= 1e-5 * scale)  # float32 inputs: coefficients cast to float32
     assert np.allclose(opaque.evaluate(x, y, z), expected, rtol=0, atol=1e-12 * scale.max())
     assert opaque.to_string() == barth.to_string()
+
+
+def test_translated_surface_is_the_same_polynomial_moved():
+    base = Surface.from_equation("x^2 + 2*y^2 + z^2 - x*y*z - 1", bbox=((-2, -2, -2), (2, 2, 2)))
+    moved = base.translated((1.5, -2.0, 0.25), name="moved")
+    rng = np.random.default_rng(4)
+    x, y, z = rng.uniform(-2, 2, (3, 200))
+    # As given (before each one's power-of-two normalisation): f_moved(p + offset) = f(p).
+    got = moved.evaluate(x + 1.5, y - 2.0, z + 0.25) / moved.scale
+    np.testing.assert_allclose(got, base.evaluate(x, y, z) / base.scale, rtol=1e-9, atol=1e-9)
+    assert moved.bbox == ((-0.5, -4.0, -1.75), (3.5, 0.0, 2.25)) and moved.name == "moved"
+    with pytest.raises(ValueError, match="from an equation"):
+        Surface({(2, 0, 0): 1.0, (0, 0, 0): -1.0}).translated((1, 0, 0))

@@ -11,7 +11,6 @@ hit (unit directions, object-space units); a ray is *wrong* when the hit/miss ve
 ``|Δt|`` exceeds ``WRONG_DT`` (the method answered a different root); ``w`` is the reference's
 distance from the first root to the next one along the ray (the thickness of the first sheet).
 """
-import re
 
 import drjit as dr
 import mitsuba as mi
@@ -23,7 +22,6 @@ from mitsuba_algebraic import intersect, settings
 from mitsuba_algebraic.evidence import reference
 from mitsuba_algebraic.intersect import isolate, methods, segments
 from mitsuba_algebraic.surfaces import presets
-from mitsuba_algebraic.surfaces.polynomial import Surface
 
 STEP = settings.DEFAULT_STEP
 #: |Δt| above which a hit is a wrong answer: 0.2 march steps, far above float32 root errors
@@ -139,20 +137,13 @@ def test_monomial_single_segment_is_the_noisy_one_on_barth_closeup(barth_closeup
 
 
 # --- far from the origin ----------------------------------------------------------------------
-def _translated(surface, dx):
-    text = re.sub(r"\bx\b", f"(x - {float(dx)!r})", surface.equation)
-    lo, hi = surface.bbox
-    return Surface.from_equation(text, name=f"{surface.name}+{dx}",
-                                 bbox=((lo[0] + dx, lo[1], lo[2]), (hi[0] + dx, hi[1], hi[2])))
-
-
 @pytest.fixture(scope="module")
 def kummer_far():
     """The Kummer quartic at the origin and its expanded translate to x = 20, each seen by the same
     48x27 camera moved along, with the float64 references:
     ``(base, far, (o0, d0, t0_ref, h0_ref), (o1, d1, t1_ref, h1_ref))``."""
     base = presets.get("kummer_quartic")
-    far = _translated(base, 20.0)
+    far = base.translated((20.0, 0.0, 0.0), name=f"{base.name}+20.0")
     eye, width, height = np.array([0.5, -1.6, 0.6]) * np.linalg.norm(np.subtract(*base.bbox)), 48, 27
     o0, d0 = _view(tuple(eye), (0.0, 0.0, 0.0), 40.0, width, height)
     o1, d1 = _view(tuple(eye + [20.0, 0.0, 0.0]), (20.0, 0.0, 0.0), 40.0, width, height)

@@ -133,13 +133,14 @@ def view_from_scene(scene, resolution=None):
         raise ValueError("compare: the scene has no 'algebraic' shape to compare")
     o, d = reference.camera_rays(sensor)
     views = []
-    for s in shapes:
-        m = np.array(s.to_world.matrix, dtype=np.float64).reshape(4, 4)
+    for shape in shapes:
+        g = shape.geometry()
+        m = g.to_world
         inv = np.linalg.inv(m)
         # round to float32 once: engine and reference see bit-identical rays
         o_obj = rays.float32_rounded(o @ inv[:3, :3].T + inv[:3, 3])
         d_obj = rays.float32_rounded(d @ inv[:3, :3].T)
-        views.append(ShapeView(s.surface, s.bbox_min, s.bbox_max, s.clip_sphere, s.method, m, o_obj, d_obj))
+        views.append(ShapeView(g.surface, g.bbox_min, g.bbox_max, g.clip_sphere, g.method, m, o_obj, d_obj))
     return View(reference.film_shape(sensor), o, d, views)
 
 
@@ -424,7 +425,7 @@ class Comparison:
     direct: object = None
 
 
-def compare(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, progress=None):
+def compare_methods(view, methods, direct=False, reps=settings.COMPARE_TIMING_REPS, progress=None):
     """Compare methods on a view against the float64 reference (and the direct march).
 
     Parameters
@@ -562,7 +563,7 @@ def run(scene_path, methods, outdir, direct=False, defines=(), resolution=None,
         The result and the paths of the PNG and the CSV.
     """
     view = load_view(scene_path, defines, resolution)
-    result = compare(view, methods, direct=direct, reps=reps, progress=progress)
+    result = compare_methods(view, methods, direct=direct, reps=reps, progress=progress)
     outdir = Path(outdir)
     png = write_figure(result, outdir / OUTPUT_FILES[0])
     csv_path = write_csv(result.rows, outdir / OUTPUT_FILES[1])

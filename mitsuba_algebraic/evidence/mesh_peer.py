@@ -6,7 +6,7 @@ scikit-image's :func:`skimage.measure.marching_cubes` and reports the build time
 :func:`orient` gives the vertices the analytic normal of the surface
 (scikit-image's normals point toward decreasing f and ignore anisotropic spacing) and winds the
 faces to match; :func:`to_mitsuba` turns the triangles into an ``mi.Mesh`` (with those vertex
-normals, for smooth shading) and :func:`first_hit` traces rays against it with
+normals, for smooth shading) and :func:`intersect_mesh` traces rays against it with
 ``scene.ray_intersect`` (Embree on the LLVM variants, OptiX on CUDA).
 
 The mesh is in the surface's object space; the error of its first hits against the exact
@@ -247,7 +247,7 @@ def to_mitsuba(peer, bsdf=None):
     return scene, mesh, time.perf_counter() - t0
 
 
-def first_hit(scene, o, d, normals=False):
+def intersect_mesh(scene, o, d, normals=False):
     """First hits of rays on the scene (``scene.ray_intersect``), as numpy arrays.
 
     Parameters

@@ -8,6 +8,7 @@ in object space; integrators written in Python reach it through :mod:`mitsuba_al
 """
 import math
 import weakref
+from typing import NamedTuple, Optional
 
 import drjit as dr
 import mitsuba as mi
@@ -93,6 +94,17 @@ def _check_to_world(matrix):
                          f"in float32 (singular values of its linear part {sv.tolist()}; accepted: all > 0 with "
                          f"largest / smallest <= settings.SHAPE_MAX_TRANSFORM_CONDITION = {limit:g}); "
                          "a zero scale is not supported, remove the shape instead")
+
+
+class Geometry(NamedTuple):
+    """What an ``algebraic`` shape intersects, as plain values (:meth:`AlgebraicShape.geometry`)."""
+
+    surface: surface_module.Surface
+    bbox_min: Optional[tuple]
+    bbox_max: Optional[tuple]
+    clip_sphere: Optional[segments.Sphere]
+    method: methods.Method
+    to_world: np.ndarray  # 4x4 float64
 
 
 class AlgebraicShape(mi.Mesh):
@@ -495,6 +507,13 @@ class AlgebraicShape(mi.Mesh):
     def bbox(self):
         """World-space bounding box of the shape's region under ``to_world`` (an ``mi.BoundingBox3f``)."""
         return self._world_bbox
+
+    def geometry(self):
+        """The shape's surface, region, method and ``to_world`` (a 4x4 float64 array) as a
+        :class:`Geometry`: what tools outside the plugin (e.g. :mod:`mitsuba_algebraic.evidence.compare`)
+        need to intersect it themselves. Outside symbolic loops only (reads the transform)."""
+        matrix = np.array(self.to_world.matrix, dtype=np.float64).reshape(4, 4)
+        return Geometry(self.surface, self.bbox_min, self.bbox_max, self.clip_sphere, self.method, matrix)
 
     def region_box(self):
         """Object-space box ``(lo, hi)`` that holds the region of interest (the box, or the sphere's)."""

@@ -3,6 +3,7 @@ Dr.Jit arrays (any backend/precision, inside symbolic loops) and on numpy float6
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from functools import reduce
 from numbers import Real
@@ -312,6 +313,29 @@ class Surface:
             return np.full(np.broadcast(x, y, z).shape, result)
         # numpy: scalar inputs give a float64 scalar rather than a 0-d array
         return result if is_dr or np.ndim(result) else np.float64(result)
+
+    def translated(self, offset, name: str | None = None) -> Surface:
+        """This surface moved by ``offset`` (x -> x - ox, ...), re-expanded by the parser from
+        :attr:`equation`, with its default box moved alike.
+
+        The expanded coefficients grow like ``|offset|^N`` and cancel to O(1) values near the
+        surface: a test case for evaluation accuracy far from the origin (the float64 reference
+        keeps its digits, float32 evaluation loses some).
+
+        Raises
+        ------
+        ValueError
+            If the surface was not built from an equation.
+        """
+        if self.equation is None:
+            raise ValueError("Surface.translated(): needs a surface built from an equation (Surface.from_equation)")
+        text = self.equation
+        for var, off in zip("xyz", offset):
+            if off:
+                text = re.sub(rf"\b{var}\b", f"({var} - {float(off)!r})", text)
+        bbox = None if self.bbox is None else tuple(tuple(a + float(o) for a, o in zip(corner, offset))
+                                                    for corner in self.bbox)
+        return Surface.from_equation(text, name=self.name if name is None else name, bbox=bbox)
 
     def absolute(self) -> Surface:
         """The surface with the absolute values of these coefficients (``f_abs`` of the isolator's error
