@@ -152,7 +152,6 @@ def dispatch_cost(counts, res, reps):
     """CPU time of the surface interaction of coherent camera rays (res² pixels) on the N-sphere
     grid: through the ``dr.switch`` over the N shapes, and as one direct call of one shape's method
     on all lanes (what a single target costs)."""
-    import functools
 
     from mitsuba_algebraic.plugin import tracing
     rows = []
@@ -167,7 +166,7 @@ def dispatch_cost(counts, res, reps):
         dr.eval(pi, index)
         # Bound now (default arguments): each count's rays and shapes, not the last loop iteration's.
         calls = {"switch": lambda index=index, shapes=shapes, ray=ray, pi=pi: dr.switch(
-                     index - 1, [functools.partial(tracing._shape_interaction, s) for s in shapes], ray, pi,
+                     index - 1, [s.compute_surface_interaction for s in shapes], ray, pi,
                      mi.RayFlags.All, index > 0),
                  "direct": lambda shapes=shapes, ray=ray, pi=pi, index=index: shapes[0].compute_surface_interaction(
                      ray, pi, mi.RayFlags.All, index > 0)}

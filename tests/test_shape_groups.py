@@ -62,6 +62,31 @@ def test_grouped_shapes_intersect_like_native_spheres():
     assert np.mean(occluded != np.array(ref.ray_test(ray))) < 0.005
 
 
+def test_one_interaction_call_per_group_gives_each_shape_its_own_frame():
+    # The surface interaction of a group is one call with each lane's transform: positions and
+    # normals as Mitsuba's native spheres, and si.shape the sphere actually hit.
+    ours = mi.load_dict({"type": "scene", **spheres("algebraic")})
+    ref = mi.load_dict({"type": "scene", **spheres("native")})
+    ray = _rays.random_rays(4000, 6, radius=6.0, spread=2.5)
+    si, si_ref = ours.ray_intersect(ray), ref.ray_intersect(ray)
+    both = np.array(si.is_valid()) & np.array(si_ref.is_valid())
+    assert both.mean() > 0.2
+    np.testing.assert_allclose(np.array(si.p)[:, both], np.array(si_ref.p)[:, both], atol=5e-4)
+    cos = np.sum(np.array(si.n)[:, both] * np.array(si_ref.n)[:, both], axis=0)
+    assert np.quantile(cos, 0.999) > 0.9999 and cos.min() > 0.99
+    shapes, index_ok = tracing.algebraic_shapes(ours), np.zeros(4000, dtype=bool)
+    for shape, shape_ref in zip(shapes, ref.shapes()):
+        index_ok |= np.array(si.shape == mi.ShapePtr(shape)) & np.array(si_ref.shape == mi.ShapePtr(shape_ref))
+    assert np.mean(index_ok[both]) > 0.995
+
+
+def test_flip_normals_splits_a_group():
+    shapes = spheres("algebraic", count=3)
+    shapes["s1"]["flip_normals"] = True
+    scene = mi.load_dict({"type": "scene", **shapes})
+    assert sorted(len(g.shapes) for g in tracing.algebraic_shapes(scene).groups) == [1, 2]
+
+
 def test_grouped_shape_moved_through_traverse_is_hit_where_it_now_is():
     ours = mi.load_dict({"type": "scene", **spheres("algebraic", count=4)})
     params = mi.traverse(ours)

@@ -72,7 +72,8 @@ def _surface_key(shape):
         terms = repr(getattr(surface, "terms", None))
     except (TypeError, ValueError, RuntimeError):
         return ("unique", id(shape))
-    return (terms, fingerprint, surface.degree, shape.method, shape.region_box(), shape.clip_sphere)
+    return (terms, fingerprint, surface.degree, shape.method, shape.region_box(), shape.clip_sphere,
+            shape.flip_normals)
 
 
 #: shape -> (JIT indices of its to_world matrix, world-to-object rows as float64).
@@ -135,6 +136,27 @@ class Group:
                                           corners[s:s + self.cluster_size, 3:].max(axis=0)]) for s in starts])
         self._cluster_corners = [mi.Float(union[:, c]) for c in range(6)]
         self._pointers = mi.ShapePtr(self.shapes)
+        # to_world and its inverse transpose per shape (float64 from the world-to-object rows), for
+        # one surface-interaction call over the whole group.
+        to_object = np.zeros((n, 4, 4))
+        to_object[:, :3, :] = rows.reshape(n, 3, 4)
+        to_object[:, 3, 3] = 1.0
+        to_world = np.linalg.inv(to_object)
+        self._to_world = [mi.Float(to_world[:, i, j]) for i in range(4) for j in range(4)]
+        self._inverse_transpose = [mi.Float(to_object[:, j, i]) for i in range(4) for j in range(4)]
+
+    def compute_surface_interaction(self, ray, pi, ray_flags, active, k):
+        """Surface interactions of hits on the group's shape ``k`` (per lane), by one call of the first
+        shape's method with each lane's transform: the shapes share surface, method, region and
+        ``flip_normals``, so only the transform (and the shape pointer) differ."""
+        def matrix(entries):
+            return mi.Matrix4f(*[dr.gather(mi.Float, e, k, active) for e in entries])
+
+        state = (matrix(self._to_world), matrix(self._inverse_transpose), ())
+        si = self.shapes[0].compute_surface_interaction(ray, pi, ray_flags, active, state=state)
+        si.shape = dr.select(si.is_valid(), dr.gather(mi.ShapePtr, self._pointers, k, active),
+                             dr.zeros(mi.ShapePtr))
+        return si
 
     def _gathered(self, k):
         """World box (lo, hi) and world-to-object rows of shape ``k`` on each lane."""

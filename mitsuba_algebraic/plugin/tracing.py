@@ -186,9 +186,11 @@ def compute_surface_interaction(pi, ray, shapes, ray_flags=mi.RayFlags.All, acti
     """Expand preliminary hits of native and algebraic shapes into full interactions.
 
     Lanes on native shapes go to Mitsuba's own ``compute_surface_interaction``; lanes on
-    an algebraic shape of ``shapes`` to that shape's method, through one ``dr.switch``
-    over the shapes (an indirect call, so the cost per lane does not grow with the
-    number of shapes).
+    an algebraic shape of ``shapes`` to its group's interaction (one call of the shape's
+    method with each lane's transform, :meth:`.shape_groups.Group.compute_surface_interaction`),
+    through one ``dr.switch`` over the groups: neither the traced code nor the cost per lane
+    grows with the number of shapes of one kind. Differentiated shapes get one masked call
+    each (see the comment in the body).
 
     Parameters
     ----------
@@ -218,14 +220,30 @@ def compute_surface_interaction(pi, ray, shapes, ray_flags=mi.RayFlags.All, acti
             lanes = algebraic & (index == i + 1)
             si[lanes] = shape.compute_surface_interaction(ray, pi, ray_flags, lanes)
         return si
-    targets = [functools.partial(_shape_interaction, shape) for shape in shapes]
-    si_shape = dr.switch(index - 1, targets, ray, pi, ray_flags, algebraic)
+    # One callable per shape group (a group's shapes differ only by transform), so the dispatch does
+    # not grow with the number of shapes of one kind.
+    groups = _groups(shapes)
+    position = {id(shape): i for i, shape in enumerate(shapes)}
+    unit_of = np.zeros(len(shapes) + 1, dtype=np.uint32)
+    member_of = np.zeros(len(shapes) + 1, dtype=np.uint32)
+    for u, group in enumerate(groups):
+        for k, shape in enumerate(group.shapes):
+            unit_of[position[id(shape)] + 1], member_of[position[id(shape)] + 1] = u, k
+    unit = dr.gather(mi.UInt32, mi.UInt32(unit_of), index, algebraic)
+    member = dr.gather(mi.UInt32, mi.UInt32(member_of), index, algebraic)
+    targets = [functools.partial(_group_interaction, group) for group in groups]
+    if len(targets) == 1:
+        si_shape = targets[0](ray, pi, ray_flags, algebraic, member)
+    else:
+        si_shape = dr.switch(unit, targets, ray, pi, ray_flags, algebraic, member)
     si[algebraic] = si_shape
     return si
 
 
-def _shape_interaction(shape, ray, pi, ray_flags, active):
-    return shape.compute_surface_interaction(ray, pi, ray_flags, active)
+def _group_interaction(group, ray, pi, ray_flags, active, member):
+    if len(group.shapes) == 1:
+        return group.shapes[0].compute_surface_interaction(ray, pi, ray_flags, active)
+    return group.compute_surface_interaction(ray, pi, ray_flags, active, member)
 
 
 def ray_intersect(scene, ray, shapes, active=True, ray_flags=mi.RayFlags.All, coherent=False):
