@@ -197,7 +197,7 @@ def add_render_command(subparsers):
     p.add_argument("--res", type=parse_resolution, default=None, metavar="WxH",
                    help="film resolution override, e.g. 640x480 (default: the scene's film)")
     p.add_argument("-D", dest="defines", type=parse_define, action="append", default=[], metavar="key=value",
-                   help="set a scene parameter $key (repeatable), e.g. -D basis=monomial")
+                   help="set a scene parameter $key (repeatable), e.g. -D method=monomial/single")
     p.add_argument("--seed", type=parse_seed, default=0,
                    help="seed of the first pass, a uint32; pass i uses seed + i (default: 0)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
