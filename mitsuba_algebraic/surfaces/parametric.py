@@ -14,7 +14,7 @@ from numbers import Real
 import drjit as dr
 
 from . import parser
-from .polynomial import Surface
+from .polynomial import Surface, normalising_scale
 
 
 def _float64_type(value):
@@ -125,8 +125,7 @@ class ParametricSurface:
         coeffs = self.coefficient_values(numbers)
         # Normalised as Surface normalises Python coefficients (a power of two, exact), before the
         # values become Dr.Jit variables, so no scale factor enters traced code.
-        largest = max(abs(c) for c in coeffs.values())
-        scale = math.ldexp(1.0, 1 - math.frexp(largest)[1]) if largest > 0 else 1.0
+        scale = normalising_scale(coeffs.values()) if any(coeffs.values()) else 1.0
         surface = Surface({m: dr.opaque(float64_type, c * scale) for m, c in coeffs.items()}, name=self.name,
                           bbox=self.bbox)
         surface.equation = self.equation

@@ -152,9 +152,15 @@ def _validate_terms(terms):
     return dict(sorted(clean.items(), key=lambda mc: (-sum(mc[0]), tuple(-e for e in mc[0])))), degree
 
 
+def normalising_scale(coefficients):
+    """The power of two that puts the largest of the (Python-float, not all zero) ``coefficients``
+    in [1, 2) in magnitude (see :func:`_normalise`)."""
+    return math.ldexp(1.0, 1 - math.frexp(max(abs(c) for c in coefficients))[1])
+
+
 def _normalise(terms):
     """``(terms * scale, scale)`` with ``scale`` the power of two that puts the largest |coefficient|
-    in [1, 2).
+    in [1, 2) (:func:`normalising_scale`).
 
     The zero set, hence the surface, is the same for every nonzero multiple of f; scaling by a power
     of two is exact. Without it a polynomial such as ``1e19 (x^2 + y^2 + z^2 - 1)`` has a gradient
@@ -166,9 +172,8 @@ def _normalise(terms):
         # values before they become Dr.Jit variables): a Python factor here would enter traced
         # code as a literal.
         return terms, 1.0
-    exponent = math.frexp(max(abs(c) for c in terms.values()))[1] - 1
-    scale = math.ldexp(1.0, -exponent)
-    return {m: math.ldexp(c, -exponent) for m, c in terms.items()}, scale
+    scale = normalising_scale(terms.values())
+    return {m: c * scale for m, c in terms.items()}, scale
 
 
 def _is_parameter_value(c):

@@ -10,7 +10,7 @@ the fit and the search.
 
 import drjit as dr
 
-__all__ = ["ERROR_BOUNDS", "MARGIN", "U", "abs_surface", "gamma", "max_abs", "sample", "sample_relative",
+__all__ = ["ERROR_BOUNDS", "MARGIN", "U", "gamma", "max_abs", "sample", "sample_relative",
            "sample_relative_segment", "segment_error", "unit_roundoff"]
 
 #: float32 unit roundoff.
@@ -39,11 +39,6 @@ def max_abs(coeffs):
     for c in coeffs[1:]:
         out = dr.maximum(out, dr.abs(c))
     return out
-
-
-def abs_surface(surface):
-    """The surface with absolute coefficients (``f_abs``): :meth:`Surface.absolute`."""
-    return surface.absolute()
 
 
 def _coordinate_bounds(o, d, t0, t1, u=U):
@@ -100,7 +95,7 @@ def sample(surface, o, d, t):
     ratio = dr.maximum(dr.maximum(deltas[0], deltas[1]), deltas[2]) / floor  # >= max_c Delta_c / Y_c
     grad = surface.gradient(*point)
     first = deltas[0] * dr.abs(grad[0]) + deltas[1] * dr.abs(grad[1]) + deltas[2] * dr.abs(grad[2])
-    f_abs = abs_surface(surface).evaluate(*coords)
+    f_abs = surface.absolute().evaluate(*coords)
     error = first + f_abs * (gamma(k, u) + ratio * n * (gamma(4 * k, u) + ratio * n))
     return surface.evaluate(*point), error * (1.0 + 2.0 * gamma(k, u))
 
@@ -189,7 +184,7 @@ def sample_relative_segment(surface, o, d, t0, span, nodes, wide=False):
     # f_abs in float32 even for float64 samples: it has no cancellation (relative error <=
     # gamma_K), and the coordinates, rounded to float32, are raised by 4 ulps to stay >= Y.
     coords = [Float(dr.maximum(m, floor)) * (1.0 + 4.0 * U) for m in largest]
-    f_abs = abs_surface(surface).evaluate(*coords)
+    f_abs = surface.absolute().evaluate(*coords)
     factor = (gamma(k, u) + gamma(n, u_point)) * (1.0 + 2.0 * gamma(k)) * MARGIN
     return values, f_abs * factor
 
@@ -210,7 +205,7 @@ def segment_error(surface, o, d, t0, t1):
     """
     k = surface.roundings
     deltas, coords = _coordinate_bounds(o, d, t0, t1)
-    absolute = abs_surface(surface)
+    absolute = surface.absolute()
     grad = absolute.gradient(*coords)
     first = deltas[0] * grad[0] + deltas[1] * grad[1] + deltas[2] * grad[2]
     return (first + gamma(k) * absolute.evaluate(*coords)) * (1.0 + 2.0 * gamma(2 * k))
